@@ -9,6 +9,7 @@ aside with its reason (``rejected_measurements``) while the others carry on. A r
 measurement fails with the reader's message instead.
 """
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -88,15 +89,21 @@ def identity(measurement: Measurement) -> dict[str, object]:
     }
 
 
+@functools.lru_cache(maxsize=8)
+def _zero_indices(n_rows: int) -> pa.Array:
+    """One all-zero index array per table length, shared by that table's constant columns."""
+    return pa.array(np.zeros(n_rows, dtype=np.int32))
+
+
 def constant_column(value: object, n_rows: int) -> pa.Array:
     """A column holding one value on every row, as a one-entry dictionary: no per-row copy in
     memory, one dictionary page in Parquet (readers see a plain string or number column)."""
-    if value is None:
-        return pa.nulls(n_rows, pa.string())
+    if value is None:  # a string label that is unset (the fuel of a motored measurement)
+        return pa.DictionaryArray.from_arrays(
+            pa.nulls(n_rows, pa.int32()), pa.array([], pa.string())
+        )
     kind = pa.string() if isinstance(value, str) else None
-    return pa.DictionaryArray.from_arrays(
-        pa.array(np.zeros(n_rows, dtype=np.int32)), pa.array([value], type=kind)
-    )
+    return pa.DictionaryArray.from_arrays(_zero_indices(n_rows), pa.array([value], type=kind))
 
 
 def with_identity(

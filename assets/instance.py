@@ -1,13 +1,93 @@
 """The Dagster instance the CLI and the UI share: ``$DAGSTER_HOME`` if set, else
-``<warehouse>/.dagster`` (so runs made by ``cyclebench run`` show in ``cyclebench ui``)."""
+``<warehouse>/.dagster`` (so runs made by ``cyclebench run`` show in ``cyclebench ui``).
+
+Its event log is Dagster's SQLite event log (one database per run plus an index database, in
+``<home>/history/runs`` exactly where Dagster's default puts it) with two changes that make each
+stored event several times cheaper, which matters because every partition of every per-measurement
+asset stores planned, materialisation and check events (about 900 events for the demo's bench run):
+
+- one pooled SQLAlchemy engine per database file, kept for the few most recent files, instead of a
+  new engine and connection for every statement;
+- ``PRAGMA synchronous = NORMAL`` on its connections. The databases are in WAL mode already
+  (Dagster sets it); in WAL mode NORMAL skips the fsync of every commit and syncs at checkpoints, so
+  the database stays consistent after a crash and at worst loses the last events before a power
+  cut. The warehouse's Parquet files, which are the data, are fsynced on every write regardless.
+"""
 
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
+
+import sqlalchemy as db
+from dagster._core.storage.event_log.sqlite.sqlite_event_log import SqliteEventLogStorage
+from dagster._serdes import ConfigurableClassData
+
+SQLITE_BUSY_TIMEOUT_S = 120
+MAX_ENGINES = 8
+"""Database files whose engine stays open (the index + the runs being written or watched)."""
+
+
+def _fast_sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
+    cursor = dbapi_connection.cursor()
+    cursor.execute("PRAGMA synchronous = NORMAL")
+    cursor.close()
+
+
+class PooledSqliteEventLogStorage(SqliteEventLogStorage):
+    """Dagster's ``SqliteEventLogStorage`` with pooled engines and ``synchronous = NORMAL`` (see
+    the module docstring); same files, same schema, so an instance can switch back and forth."""
+
+    def __init__(self, base_dir: str, inst_data: ConfigurableClassData | None = None):
+        self._engines: OrderedDict[str, db.engine.Engine] = OrderedDict()
+        super().__init__(base_dir, inst_data=inst_data)
+
+    @classmethod
+    def from_config_value(
+        cls, inst_data: ConfigurableClassData | None, config_value: dict[str, Any]
+    ) -> PooledSqliteEventLogStorage:
+        return cls(inst_data=inst_data, **config_value)
+
+    def _engine(self, shard: str) -> db.engine.Engine:
+        engine = self._engines.get(shard)
+        if engine is not None:
+            self._engines.move_to_end(shard)
+            return engine
+        engine = db.create_engine(
+            self.conn_string_for_shard(shard),
+            connect_args={"timeout": SQLITE_BUSY_TIMEOUT_S},
+            pool_size=1,
+            max_overflow=4,
+        )
+        db.event.listen(engine, "connect", _fast_sqlite_pragmas)
+        if shard not in self._initialized_dbs:
+            self._initdb(engine)
+            self._initialized_dbs.add(shard)
+        self._engines[shard] = engine
+        while len(self._engines) > MAX_ENGINES:
+            _, old = self._engines.popitem(last=False)
+            old.dispose()
+        return engine
+
+    @contextmanager
+    def _connect(self, shard: str) -> Iterator[db.engine.Connection]:
+        with self._db_lock:
+            with self._engine(shard).connect() as conn, conn.begin():
+                yield conn
+
+    def dispose(self) -> None:
+        for engine in self._engines.values():
+            engine.dispose()
+        self._engines.clear()
+        super().dispose()
+
 
 DAGSTER_YAML = """\
-# written by cyclebench: local instance, telemetry off
+# written by cyclebench: local instance, telemetry off, pooled SQLite event log (assets/instance.py)
 telemetry:
   enabled: false
 run_coordinator:
@@ -15,14 +95,29 @@ run_coordinator:
   class: QueuedRunCoordinator
   config:
     max_concurrent_runs: 2
+event_log_storage:
+  module: assets.instance
+  class: PooledSqliteEventLogStorage
+  config:
+    base_dir: {home}/history/runs
 """
 
 
+def dagster_yaml(home: Path) -> str:
+    """The instance configuration cyclebench writes into ``home`` (``$DAGSTER_HOME``)."""
+    return DAGSTER_YAML.format(home=home)
+
+
 def ensure_dagster_home(warehouse: Path) -> Path:
+    """Point ``$DAGSTER_HOME`` at the instance (created if missing). A ``dagster.yaml`` written by
+    an earlier cyclebench is brought up to date; one written by anybody else is left alone."""
     home = Path(os.environ.get("DAGSTER_HOME") or (warehouse / ".dagster")).resolve()
     home.mkdir(parents=True, exist_ok=True)
     cfg = home / "dagster.yaml"
-    if not cfg.exists():
-        cfg.write_text(DAGSTER_YAML)
+    wanted = dagster_yaml(home)
+    if not cfg.exists() or (
+        cfg.read_text().startswith("# written by cyclebench") and cfg.read_text() != wanted
+    ):
+        cfg.write_text(wanted)
     os.environ["DAGSTER_HOME"] = str(home)
     return home

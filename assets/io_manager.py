@@ -5,12 +5,19 @@
 - Asset partitioned by measurement (key ``<campaign>/<measurement>``): hive-style folders,
   ``<warehouse>/<asset>/campaign=<campaign>/measurement=<measurement>/data.parquet``.
 - Writes are atomic on a local file system (write beside, fsync, then ``os.replace``); on an object
-  store a single PUT is atomic already. zstd compression, column statistics on, no timestamps in the
-  file, so the same rows give the same bytes.
+  store a single PUT is atomic already. zstd compression, column statistics on (but for the
+  per-measurement constant columns), no timestamps in the file, so the same rows give the same
+  bytes.
 - A run that covers a range of partitions (``BackfillPolicy.single_run``) returns a dict
   ``{partition_key: frame}``; each partition is written to its own file.
 - After a write the DuckDB view file is refreshed if this artefact has no view yet (views glob the
   artefact's folder, so new partitions need no rebuild).
+- Hand-over: the per-measurement steps of a run read back what the step before wrote (a 1 M-sample
+  capture, a 1.2 M-row trace table). :func:`write_partition` keeps what it wrote in a bounded
+  in-process cache (:class:`HandOverCache`, ``CYCLEBENCH_HANDOVER_MB``) and :func:`read_partition`
+  serves it from there while the file on disk is still the one written (same size, mtime and
+  inode); anything else is read from the file. Other processes (multiprocess or dask steps, the UI)
+  always read the file.
 """
 
 from __future__ import annotations
@@ -18,6 +25,8 @@ from __future__ import annotations
 import io
 import os
 import tempfile
+import threading
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
@@ -54,15 +63,20 @@ def write_parquet_atomic(table: pa.Table, path: UPath) -> None:
     """Write ``table`` to ``path`` so that readers see the old file or the new one, never half."""
     # dictionary pages for labels, delta encoding for integer counters, plain zstd for floats
     # (dictionary-encoding a high-cardinality float column costs time and gains nothing)
-    labels, counters = [], []
+    # (no min/max statistics for dictionary columns: they are the per-measurement constants of
+    # `with_identity`, where statistics cost half the column's write time and prune nothing that
+    # the file's folder does not already say)
+    labels, counters, with_statistics = [], [], []
     for f in table.schema:
         if pa.types.is_integer(f.type):
             counters.append(f.name)
         elif not pa.types.is_floating(f.type):
             labels.append(f.name)
+        if not pa.types.is_dictionary(f.type):
+            with_statistics.append(f.name)
     kwargs: dict[str, Any] = {
         "compression": "zstd",
-        "write_statistics": True,
+        "write_statistics": with_statistics,
         "use_dictionary": labels,
         "column_encoding": {name: "DELTA_BINARY_PACKED" for name in counters},
     }
@@ -157,6 +171,97 @@ class ParquetWarehouseIOManager(dg.UPathIOManager):
 # ---- time instead of holding a whole range of captures in memory (same layout as above).
 
 
+def _default_handover_bytes() -> int:
+    """``CYCLEBENCH_HANDOVER_MB`` if set, else a quarter of the machine's memory, at most 4 GiB."""
+    if "CYCLEBENCH_HANDOVER_MB" in os.environ:
+        return int(float(os.environ["CYCLEBENCH_HANDOVER_MB"]) * 1024**2)
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        physical = 4 * 1024**3
+    return min(physical // 4, 4 * 1024**3)
+
+
+def table_bytes(table: pa.Table) -> int:
+    """Memory held by ``table``'s buffers, each shared buffer counted once (the constant columns of
+    ``assets.bench.constant_column`` share their index buffer)."""
+    seen: dict[int, int] = {}
+    for column in table.columns:
+        for chunk in column.chunks:
+            for array in (chunk, getattr(chunk, "dictionary", None)):
+                if array is None:
+                    continue
+                for buf in array.buffers():
+                    if buf is not None:
+                        seen[buf.address] = buf.size
+    return sum(seen.values())
+
+
+class HandOverCache:
+    """Tables this process wrote to local warehouse files, for the steps that read them back:
+    least recently used first out, at most ``max_bytes``; an entry is served only while the file's
+    (size, mtime_ns, inode) is what it was right after the write, so a file replaced or removed by
+    anybody else is read from disk. Thread-safe (the bench steps write from worker threads)."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self._entries: OrderedDict[str, tuple[tuple[int, int, int], pa.Table, int]] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    @staticmethod
+    def _stamp(path: Path) -> tuple[int, int, int] | None:
+        try:
+            st = path.stat()
+        except OSError:
+            return None
+        return (st.st_size, st.st_mtime_ns, st.st_ino)
+
+    def put(self, path: Path, table: pa.Table) -> None:
+        size = table_bytes(table)
+        stamp = self._stamp(path)
+        with self._lock:
+            self._drop(str(path))
+            if stamp is None or size > self.max_bytes:
+                return
+            self._entries[str(path)] = (stamp, table, size)
+            self._bytes += size
+            while self._bytes > self.max_bytes:
+                self._drop(next(iter(self._entries)))
+
+    def get(self, path: Path) -> pa.Table | None:
+        stamp = self._stamp(path)
+        with self._lock:
+            entry = self._entries.get(str(path))
+            if entry is None or entry[0] != stamp:
+                if entry is not None:
+                    self._drop(str(path))
+                self.misses += 1
+                return None
+            self._entries.move_to_end(str(path))
+            self.hits += 1
+            return entry[1]
+
+    def _drop(self, key: str) -> None:
+        entry = self._entries.pop(key, None)
+        if entry is not None:
+            self._bytes -= entry[2]
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+            self._bytes = 0
+
+
+HAND_OVER = HandOverCache(_default_handover_bytes())
+
+
+def _local(path: UPath) -> Path | None:
+    return Path(path.path) if path.protocol in ("", "file", "local") else None
+
+
 def partition_path(warehouse: str, asset: str, partition_key: str) -> UPath:
     return UPath(warehouse) / asset / partition_folder(partition_key) / PARQUET_FILE
 
@@ -164,17 +269,23 @@ def partition_path(warehouse: str, asset: str, partition_key: str) -> UPath:
 def write_partition(warehouse: str, asset: str, partition_key: str, frame: Any) -> int:
     """Write one partition of ``asset`` atomically; returns the row count."""
     table = to_arrow(frame)
-    write_parquet_atomic(table, partition_path(warehouse, asset, partition_key))
+    path = partition_path(warehouse, asset, partition_key)
+    write_parquet_atomic(table, path)
+    if (local := _local(path)) is not None:
+        HAND_OVER.put(local, table)
     return table.num_rows
 
 
 def read_partition(warehouse: str, asset: str, partition_key: str) -> pl.DataFrame | None:
     """One partition of ``asset``, or None if it was never written (e.g. set aside upstream)."""
     path = partition_path(warehouse, asset, partition_key)
+    local = _local(path)
+    if local is not None and (table := HAND_OVER.get(local)) is not None:
+        return pl.from_arrow(table)  # type: ignore[return-value]
     if not path.exists():
         return None
-    if path.protocol in ("", "file", "local"):
-        return pl.read_parquet(Path(path.path))
+    if local is not None:
+        return pl.read_parquet(local)
     with path.open("rb") as fh:
         return pl.read_parquet(fh)
 

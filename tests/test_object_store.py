@@ -97,7 +97,7 @@ def runs(s3: dict[str, str], tmp_path_factory: pytest.TempPathFactory) -> dict:
     import dagster as dg
 
     from assets.bench_landing import register_measurements
-    from assets.instance import DAGSTER_YAML
+    from assets.instance import dagster_yaml
 
     root = tmp_path_factory.mktemp("object_store")
     landing, home = root / "landing", root / "dagster_home"
@@ -106,7 +106,7 @@ def runs(s3: dict[str, str], tmp_path_factory: pytest.TempPathFactory) -> dict:
         landing, ops, fuels=("DF100",), seed=11, n_cycles=N_CYCLES, log_duration_s=30
     )
     home.mkdir()
-    (home / "dagster.yaml").write_text(DAGSTER_YAML)
+    (home / "dagster.yaml").write_text(dagster_yaml(home))
     with dg.DagsterInstance.from_config(str(home)) as instance:
         keys = register_measurements(instance, landing, progress=lambda _m: None)
     motored = next(k for k in keys if "motored" in k)

@@ -85,7 +85,7 @@ def start_ui(root: Path, n_cycles: int = N_CYCLES) -> tuple[subprocess.Popen, st
     import dagster as dg
 
     from assets.bench_landing import register_measurements
-    from assets.instance import DAGSTER_YAML
+    from assets.instance import dagster_yaml
 
     landing, wh = root / "landing", root / "wh"
     ops = paper_operating_points().filter(pl.col("op") == "p5")
@@ -94,7 +94,7 @@ def start_ui(root: Path, n_cycles: int = N_CYCLES) -> tuple[subprocess.Popen, st
     )
     home = wh / ".dagster"
     home.mkdir(parents=True)
-    (home / "dagster.yaml").write_text(DAGSTER_YAML)
+    (home / "dagster.yaml").write_text(dagster_yaml(home))
     with dg.DagsterInstance.from_config(str(home)) as instance:
         keys = register_measurements(instance, landing, progress=lambda _m: None)
     port = free_port()

@@ -6,6 +6,7 @@ from pathlib import Path
 import dagster as dg
 import duckdb
 import polars as pl
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from upath import UPath
@@ -161,3 +162,74 @@ def test_files_are_readable_by_others_as_the_umask_allows(tmp_path: Path) -> Non
     assert _run(tmp_path, ["plain"], inst).success
     mode = (tmp_path / "plain" / "data.parquet").stat().st_mode & 0o777
     assert mode == 0o666 & ~umask
+
+
+def _identity_table(n: int, value: float) -> pa.Table:
+    import numpy as np
+
+    from assets.bench import constant_column
+
+    return pa.table(
+        {
+            "campaign": constant_column("c1", n),
+            "measurement": constant_column("m1", n),
+            "fuel": constant_column(None, n),
+            "sample": pa.array(np.arange(n, dtype=np.int32)),
+            "pressure_bar": pa.array(np.full(n, value, dtype=np.float32)),
+        }
+    )
+
+
+def test_hand_over_serves_what_was_written_and_nothing_stale(tmp_path: Path) -> None:
+    import os
+
+    from assets import io_manager
+
+    io_manager.HAND_OVER.clear()
+    wh, key = str(tmp_path), "c1/m1"
+    io_manager.write_partition(wh, "raw_captures", key, _identity_table(1000, 1.5))
+    hits = io_manager.HAND_OVER.hits
+    cached = io_manager.read_partition(wh, "raw_captures", key)
+    assert io_manager.HAND_OVER.hits == hits + 1
+    io_manager.HAND_OVER.clear()
+    from_file = io_manager.read_partition(wh, "raw_captures", key)
+    # the same frame, types included, from memory and from the Parquet file
+    assert cached is not None and from_file is not None
+    assert cached.schema == from_file.schema and cached.equals(from_file)
+    # a file replaced by somebody else (another process) is read from disk, not from memory
+    io_manager.write_partition(wh, "raw_captures", key, _identity_table(1000, 1.5))
+    path = Path(io_manager.partition_path(wh, "raw_captures", key).path)
+    other = tmp_path / "other.parquet"
+    io_manager.write_parquet_atomic(_identity_table(1000, 7.0), UPath(other))
+    os.replace(other, path)
+    again = io_manager.read_partition(wh, "raw_captures", key)
+    assert again is not None and again["pressure_bar"][0] == pytest.approx(7.0)
+    # and a removed file is gone, not served from memory
+    io_manager.write_partition(wh, "raw_captures", key, _identity_table(1000, 1.5))
+    path.unlink()
+    assert io_manager.read_partition(wh, "raw_captures", key) is None
+
+
+def test_hand_over_is_bounded_least_recently_used_first_out(tmp_path: Path) -> None:
+    from assets.io_manager import HandOverCache, table_bytes, write_parquet_atomic
+
+    tables = [_identity_table(10_000, float(i)) for i in range(4)]
+    size = table_bytes(tables[0])
+    # campaign and measurement share one index buffer: counted once (4 buffers of 4 bytes a
+    # row: shared indices, the null fuel's indices, sample, pressure; pyarrow backs a null
+    # array's validity and values with one zeroed buffer)
+    assert size == pytest.approx(10_000 * 4 * 4, rel=0.01)
+    cache = HandOverCache(max_bytes=int(2.5 * size))
+    paths = [tmp_path / f"t{i}.parquet" for i in range(4)]
+    for path, table in zip(paths[:2], tables[:2], strict=True):
+        write_parquet_atomic(table, UPath(path))
+        cache.put(path, table)
+    assert cache.get(paths[0]) is tables[0]  # t0 now the most recently used
+    write_parquet_atomic(tables[2], UPath(paths[2]))
+    cache.put(paths[2], tables[2])  # over the bound: t1 goes
+    assert cache.get(paths[1]) is None
+    assert cache.get(paths[0]) is tables[0] and cache.get(paths[2]) is tables[2]
+    huge = HandOverCache(max_bytes=size // 2)
+    write_parquet_atomic(tables[3], UPath(paths[3]))
+    huge.put(paths[3], tables[3])  # larger than the whole cache: not kept
+    assert huge.get(paths[3]) is None
