@@ -55,7 +55,7 @@ def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, str]:
 
 
 def direct_compute(landing: Path) -> dict[str, float]:
-    """The same science, called directly in one process (no Dagster, no Parquet)."""
+    """The same science, called directly in one process (no Dagster, no Parquet, no figures)."""
     import numpy as np
 
     from pipelines.bench_contract import discover_measurements, read_campaign, read_measurement
@@ -134,6 +134,64 @@ def direct_compute(landing: Path) -> dict[str, float]:
     return t
 
 
+BODY_END_EVENTS = {
+    "STEP_OUTPUT",
+    "ASSET_MATERIALIZATION",
+    "ASSET_CHECK_EVALUATION",
+    "STEP_SUCCESS",
+    "STEP_FAILURE",
+}
+
+
+def run_accounting(dagster_home: Path, n_runs: int) -> dict[str, dict[str, float]]:
+    """Where each of the last ``n_runs`` runs' wall time went, from the run's own event log:
+
+    - ``user_code_s``: inside the asset and check functions (from STEP_START to the first event
+      the step emits after its function returned: an output, materialisation or check result;
+      log lines do not count) plus inside the IO manager (STEP_OUTPUT to HANDLED_OUTPUT). This is
+      the pipeline's work: the science, reading the bench files, writing the Parquet artefacts,
+      reading back what an upstream step wrote, plotting.
+    - ``dagster_s``: the rest of the run (run start, planning, per-step set-up and events, the
+      event log, run end) = run wall - user code.
+    """
+    import dagster as dg
+
+    out: dict[str, dict[str, float]] = {}
+    with dg.DagsterInstance.from_config(str(dagster_home)) as instance:
+        for run in instance.get_runs(limit=n_runs):
+            entries = instance.all_logs(run.run_id)
+            events = [e for e in entries if e.dagster_event is not None]
+            t0, t1 = entries[0].timestamp, entries[-1].timestamp
+            started: dict[str, float] = {}
+            body_done: set[str] = set()
+            pending_output: dict[tuple[str, str], float] = {}
+            user = 0.0
+            for e in events:
+                kind, step = e.dagster_event.event_type_value, e.step_key
+                if step is None:
+                    continue
+                if kind == "STEP_START":
+                    started[step] = e.timestamp
+                elif kind in BODY_END_EVENTS and step in started and step not in body_done:
+                    user += e.timestamp - started[step]
+                    body_done.add(step)
+                if kind == "STEP_OUTPUT":
+                    name = e.dagster_event.step_output_data.output_name
+                    pending_output[(step, name)] = e.timestamp
+                elif kind == "HANDLED_OUTPUT":
+                    name = e.dagster_event.event_specific_data.output_name
+                    if (step, name) in pending_output:
+                        user += e.timestamp - pending_output.pop((step, name))
+            out[run.job_name] = {
+                "run_wall_s": t1 - t0,
+                "user_code_s": user,
+                "dagster_s": (t1 - t0) - user,
+                "steps": len(started),
+                "events": len(entries),
+            }
+    return out
+
+
 QUERIES = [
     "change_vs_df100",
     "substitution_ratio_table",
@@ -182,9 +240,13 @@ def main() -> None:
             for line in stdout.splitlines()
             if "_job:" in line
         }
+        accounting = run_accounting(wh / ".dagster", n_runs=3)
         direct = direct_compute(landing)
         latency = query_latency_ms(wh, args.repeats)
     compute = direct["cycle_half_s"] + direct["read_s"] + direct["bench_compute_s"]
+    user_code = sum(r["user_code_s"] for r in accounting.values())
+    dagster_in_runs = sum(r["dagster_s"] for r in accounting.values())
+    outside = second - sum(r["run_wall_s"] for r in accounting.values())
     result = {
         "machine": machine(),
         "demo_first_run_s": first,
@@ -192,9 +254,18 @@ def main() -> None:
         "jobs_s": phases,
         "direct_compute_s": compute,
         "direct": direct,
-        # everything that is not the science: process start and imports, code load, run and
-        # step start, Parquet writes and re-reads between the stages, views, the summary
-        "dagster_overhead_s": second - compute,
+        # where the demo's wall time went, from the runs' event logs (see run_accounting):
+        # the pipeline's own code (science + Parquet + figures) inside the runs, Dagster's
+        # share of the runs, and the time outside the runs (process start and imports, code
+        # load, registering the measurements, views, the printed summary)
+        "runs": accounting,
+        "user_code_in_runs_s": user_code,
+        "dagster_in_runs_s": dagster_in_runs,
+        "outside_runs_s": outside,
+        "dagster_overhead_s": dagster_in_runs + outside,
+        "dagster_overhead_share": (dagster_in_runs + outside) / second,
+        # the cruder split of earlier reports: everything that is not the bare science
+        "wall_minus_direct_science_s": second - compute,
         "jobs_total_s": sum(phases.values()),
         "outside_jobs_s": second - sum(phases.values()),
         "query_latency_ms": latency,

@@ -8,10 +8,10 @@
 For each lab size: seconds to write the landing (not part of the pipeline), `cyclebench run` wall
 time and its jobs, measurements processed, warehouse size on disk (Parquet + view file, without the
 Dagster instance), and the median latency of each query in sql/ that benchmarks/bench_demo.py
-times. The lab grows: one landing folder gets campaigns lab-000, lab-001, ... (campaign i is
-always the same data, seed i) and each size is processed into a fresh warehouse. (Symlinked
-campaign folders are refused by the landing checks, so the campaigns are real folders.) Writes
-scale.json into --out.
+times. The lab grows: one landing folder (the pool) gets campaigns lab-000, lab-001, ... (campaign
+i is always the same data, seed i); each size n is processed into a fresh warehouse from a landing
+that holds the pool's first n campaigns as hard links (symlinked campaign folders are refused by
+the landing checks). Writes scale.json into --out; ``--work DIR`` keeps the warehouses.
 Run on demand; not a test.
 """
 
@@ -63,6 +63,22 @@ def write_pool(pool: Path, n: int, n_cycles: int) -> float:
         )
         (staging / name).rename(pool / name)
     return time.perf_counter() - started
+
+
+def landing_subset(pool: Path, n: int, root: Path) -> Path:
+    """A landing folder holding the first ``n`` campaigns of ``pool`` as hard links (no copy of
+    the data; a symlinked folder would be refused by the landing checks)."""
+    subset = root / f"landing_{n}"
+    for i in range(n):
+        src = pool / f"lab-{i:03d}"
+        for path in sorted(src.rglob("*")):
+            dst = subset / path.relative_to(pool)
+            if path.is_dir():
+                dst.mkdir(parents=True, exist_ok=True)
+            elif not dst.exists():
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.link(path, dst)
+    return subset
 
 
 def run_size(root: Path, landing: Path, n: int, n_cycles: int, repeats: int) -> dict:
@@ -118,17 +134,22 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "out"))
     ap.add_argument("--landing", default=None, help="keep the synthetic lab here for reuse")
+    ap.add_argument(
+        "--work", default=None, help="keep the warehouses here (default: a temporary folder)"
+    )
     args = ap.parse_args()
     sizes = sorted(int(s) for s in args.campaigns.split(","))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        landing = Path(args.landing) if args.landing else root / "landing"
-        landing.mkdir(parents=True, exist_ok=True)
+        root = Path(args.work) if args.work else Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
+        pool = Path(args.landing) if args.landing else root / "landing"
+        pool.mkdir(parents=True, exist_ok=True)
         rows, write_s = [], 0.0
         for n in sizes:
-            write_s += write_pool(landing, n, args.cycles)
+            write_s += write_pool(pool, n, args.cycles)
+            landing = landing_subset(pool, n, root)
             row = run_size(root, landing, n, args.cycles, args.repeats)
             n_set_aside = row.pop("_set_aside")
             if n_set_aside:
