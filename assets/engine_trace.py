@@ -7,7 +7,6 @@ import polars as pl
 
 from assets.figures import save_figure
 from assets.resources import CyclebenchSettings
-from pipelines import plots
 from pipelines.drive_cycle import with_driven_speed
 from pipelines.gearshift import calculate_gearshift
 from pipelines.vehicle_config import load_vehicle, to_gearshift_vehicle
@@ -44,6 +43,8 @@ def engine_trace(
         "max_power_kw": float(traction["engine_power_kw"].max() or 0.0),
         **{f"gearshift_{k}": float(v) for k, v in shift.summary.items() if np.isscalar(v)},
     }
+    from pipelines import plots  # matplotlib: loaded by the runs that draw, not by every process
+
     engine, bench = vehicle.engine, vehicle.bench
     fig6 = plots.plot_gear_vs_time(
         trace["time_s"],

@@ -6,7 +6,6 @@ import polars as pl
 
 from assets.figures import markdown_table, save_figure
 from assets.resources import CyclebenchSettings
-from pipelines import plots
 from pipelines.clustering import counted_mask, grid_cells, select_operating_points
 from pipelines.vehicle_config import load_vehicle
 
@@ -74,6 +73,8 @@ def operating_points(
         "crank_resolution_deg": resolution,
         "counted_seconds": int(counted.sum()),
     }
+    from pipelines import plots  # matplotlib: loaded by the runs that draw, not by every process
+
     figure = save_figure(
         settings.warehouse,
         "fig08_operating_points",

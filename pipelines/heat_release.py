@@ -39,7 +39,6 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from pipelines.engine_geometry import (
     CylinderGeometry,
@@ -202,6 +201,8 @@ def lowpass_sos(step_deg: float, config: HeatReleaseConfig) -> FloatArray | None
             f"filter cut-off {config.filter_cutoff_per_deg} cycles/deg is not below the Nyquist "
             f"frequency {0.5 / step_deg} cycles/deg of a {step_deg} deg grid"
         )
+    from scipy import signal  # (scipy.signal takes ~2 s to import: only where it is used)
+
     return signal.butter(config.filter_order, wn, btype="low", output="sos")
 
 
@@ -219,6 +220,8 @@ def zero_phase_filter(
     sos = lowpass_sos(h, config)
     if sos is None:
         return p.copy()
+    from scipy import signal
+
     n = p.shape[-1]
     pad = min(n - 1, int(np.ceil(10.0 / config.filter_cutoff_per_deg / h)))
     if is_full_cycle(crank_deg):
