@@ -15,6 +15,7 @@ import polars as pl
 from assets import warehouse_views
 from assets.bench_landing import register_measurements, synthesize_demo_campaign
 from assets.instance import ensure_dagster_home
+from assets.io_manager import HAND_OVER
 from assets.resources import landing_root, warehouse_root
 
 # INFO shows the steps' own progress lines ("pressure_cycles: 15/35 measurements"); Dagster's
@@ -42,9 +43,12 @@ def _execute(
 ) -> bool:
     job = defs.resolve_job_def(job_name)
     started = time.perf_counter()
-    run = job.execute_in_process(
-        instance=instance, raise_on_error=False, run_config=PROGRESS, **kwargs
-    )
+    try:
+        run = job.execute_in_process(
+            instance=instance, raise_on_error=False, run_config=PROGRESS, **kwargs
+        )
+    finally:
+        HAND_OVER.clear()  # what one run's steps handed over is not kept for the next run
     result.timings_s[job_name] = time.perf_counter() - started
     for evaluation in run.get_asset_check_evaluations():
         name = f"{evaluation.asset_key.to_user_string()}:{evaluation.check_name}"
