@@ -25,7 +25,8 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
 
 Two implementations give the same numbers (a test holds them together): the plain numpy reference
 :func:`cycle_metrics_reference` (through :func:`pipelines.heat_release.heat_release`) and the fused
-single-pass numba kernel :func:`cycle_metrics` used on every cycle of every measurement.
+numba kernel :func:`cycle_metrics` (one pass per quantity over the closed window, in cache) used
+on every cycle of every measurement.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ import numba
 import numpy as np
 import numpy.typing as npt
 import polars as pl
-from scipy import signal
+from llvmlite import ir as llvm_ir
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from pipelines.engine_geometry import (
     CylinderGeometry,
@@ -46,6 +49,7 @@ from pipelines.engine_geometry import (
     cylinder_volume_m3,
 )
 from pipelines.heat_release import (
+    CYCLE_DEG,
     HeatReleaseConfig,
     grid_step_deg,
     heat_release,
@@ -235,48 +239,82 @@ def cycle_metrics_reference(
 
 
 # ------------------------------------------------------------------------------------------------
-# Fused kernel (numba): filter, Eq. 17, wall heat, cumulative, burn points, IMEP, in one sweep
+# Fused kernel (numba): filter, Eq. 17, wall heat, cumulative, burn points, IMEP, per cycle
 # ------------------------------------------------------------------------------------------------
 LANES = 32
 """Cycles filtered together by the kernel (the recursive filter is latency-bound along the
 samples; independent cycles side by side fill the vector lanes)."""
 
 
+@numba.njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _sos_sample(y: FloatArray, z0: FloatArray, z1: FloatArray, sos: FloatArray) -> None:
+    """One sample of every lane ``y`` through the second-order sections in place, direct form II
+    transposed as ``scipy.signal.sosfilt`` (states ``z0``, ``z1``: (sections, lanes))."""
+    for s in range(sos.shape[0]):
+        b0 = sos[s, 0]
+        b1 = sos[s, 1]
+        b2 = sos[s, 2]
+        a1 = sos[s, 4]
+        a2 = sos[s, 5]
+        for m in range(y.size):
+            u = y[m]
+            yy = b0 * u + z0[s, m]
+            z0[s, m] = b1 * u - a1 * yy + z1[s, m]
+            z1[s, m] = b2 * u - a2 * yy
+            y[m] = yy
+
+
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
-def _sosfiltfilt_lanes(x: FloatArray, sos: FloatArray, zi: FloatArray) -> None:
-    """Forward-backward second-order-section filter of each column of ``x`` (samples, lanes) in
-    place: direct form II transposed as ``scipy.signal.sosfilt``, each pass started in the steady
-    state of its first sample (``sosfilt_zi`` times that sample), as ``sosfiltfilt`` with
-    ``padtype=None``."""
-    n, lanes = x.shape
-    nsec = sos.shape[0]
-    z0 = np.empty((nsec, lanes))
-    z1 = np.empty((nsec, lanes))
+def _sosfiltfilt_lanes(
+    src: FloatArray,
+    r0: int,
+    nr: int,
+    off: int,
+    work: FloatArray,
+    dst: FloatArray,
+    sos: FloatArray,
+    zi: FloatArray,
+) -> None:
+    """Forward-backward second-order-section filter of the rows
+    ``src[r0 + min(m, nr - 1), off : off + n]`` (lane m; lanes from ``nr`` on repeat the last row)
+    into ``dst[m, :n]`` for m < nr: each pass started in the steady state of its first sample
+    (``sosfilt_zi`` times that sample), as ``sosfiltfilt`` with ``padtype=None``.
+
+    The lanes side by side fill the vector units (the recursion is latency-bound along the
+    samples); the forward pass reads the rows sample by sample into ``work`` (n, lanes), the
+    backward pass writes them back the same way (no transposed copies of whole blocks).
+    """
+    n, lanes = work.shape
+    z0 = np.empty((sos.shape[0], lanes))
+    z1 = np.empty((sos.shape[0], lanes))
     y = np.empty(lanes)
-    for rev in range(2):
-        e = n - 1 if rev else 0
-        for s in range(nsec):
-            for m in range(lanes):
-                z0[s, m] = zi[s, 0] * x[e, m]
-                z1[s, m] = zi[s, 1] * x[e, m]
-        for k in range(n):
-            j = n - 1 - k if rev else k
-            for m in range(lanes):
-                y[m] = x[j, m]
-            for s in range(nsec):
-                b0 = sos[s, 0]
-                b1 = sos[s, 1]
-                b2 = sos[s, 2]
-                a1 = sos[s, 4]
-                a2 = sos[s, 5]
-                for m in range(lanes):
-                    u = y[m]
-                    yy = b0 * u + z0[s, m]
-                    z0[s, m] = b1 * u - a1 * yy + z1[s, m]
-                    z1[s, m] = b2 * u - a2 * yy
-                    y[m] = yy
-            for m in range(lanes):
-                x[j, m] = y[m]
+    rows = np.empty(lanes, dtype=np.int64)
+    for m in range(lanes):
+        rows[m] = r0 + min(m, nr - 1)
+    # forward, from the rows into work
+    for m in range(lanes):
+        y[m] = src[rows[m], off]
+    for s in range(sos.shape[0]):
+        for m in range(lanes):
+            z0[s, m] = zi[s, 0] * y[m]
+            z1[s, m] = zi[s, 1] * y[m]
+    for j in range(n):
+        for m in range(lanes):
+            y[m] = src[rows[m], off + j]
+        _sos_sample(y, z0, z1, sos)
+        for m in range(lanes):
+            work[j, m] = y[m]
+    # backward, from work into the rows of dst
+    for s in range(sos.shape[0]):
+        for m in range(lanes):
+            z0[s, m] = zi[s, 0] * work[n - 1, m]
+            z1[s, m] = zi[s, 1] * work[n - 1, m]
+    for j in range(n - 1, -1, -1):
+        for m in range(lanes):
+            y[m] = work[j, m]
+        _sos_sample(y, z0, z1, sos)
+        for m in range(nr):
+            dst[m, j] = y[m]
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy", inline="always")
@@ -336,42 +374,48 @@ def _metrics_kernel(
     phi0: float,
     out: FloatArray,
 ) -> None:
-    n_cyc = p.shape[0]
+    n_cyc, n = p.shape
     nw = i1 - i0 + 1
     seg_len = nw + 2 * pad
+    start = i0 - pad
+    # the window plus its pad inside the row: every cycle's raw samples are a view of its row;
+    # else (the pad wraps across the end of the grid) copied periodically, one row per lane into
+    # `wrapped` when filtered, into `raw` otherwise
+    inside = start >= 0 and start + seg_len <= n
     raw = np.empty(seg_len)
-    seg = np.empty(seg_len)
     qn = np.empty(nw)
     qg = np.empty(nw)
     qw = np.empty(nw)
+    cum_n = np.empty(nw)
     cum_g = np.empty(nw)
-    start = i0 - pad
-    raw_blk = np.empty((seg_len, LANES))
-    flt_blk = np.empty((seg_len, LANES))
+    if do_filter:
+        wrapped = np.empty((1 if inside else LANES, seg_len))
+        blk = np.empty((seg_len, LANES))
+        flt = np.empty((LANES, seg_len))
     for c0 in range(0, n_cyc, LANES):
         nb = min(LANES, n_cyc - c0)
         if do_filter:
             # the windows of a block of cycles side by side (unused lanes of the last block repeat
-            # its last cycle), filtered together
-            for m in range(LANES):
-                _wrap_copy(p[c0 + min(m, nb - 1)], start, raw)
-                for k in range(seg_len):  # explicit loops: numba's strided slice copy is slow
-                    raw_blk[k, m] = raw[k]
-            flt_blk[:, :] = raw_blk
-            _sosfiltfilt_lanes(flt_blk, sos, zi)
+            # its last cycle), filtered together into `flt`, one contiguous row per cycle
+            if inside:
+                _sosfiltfilt_lanes(p, c0, nb, start, blk, flt, sos, zi)
+            else:
+                for m in range(nb):
+                    _wrap_copy(p[c0 + m], start, wrapped[m])
+                _sosfiltfilt_lanes(wrapped, 0, nb, 0, blk, flt, sos, zi)
         for m in range(nb):
             c = c0 + m
-            if do_filter:
-                for k in range(seg_len):
-                    raw[k] = raw_blk[k, m]
-                    seg[k] = flt_blk[k, m]
-                raw_v, seg_v = raw, seg
+            if inside:
+                raw_v = p[c, start : start + seg_len]
+            elif do_filter:
+                raw_v = wrapped[m]
             else:
                 _wrap_copy(p[c], start, raw)
-                raw_v, seg_v = raw, raw
+                raw_v = raw
+            seg_v = flt[m] if do_filter else raw_v
             _one_cycle(
-                p[c], raw_v, seg_v, qn, qg, qw, cum_g, v, dv, lnv, h, full, ig0, ig1, i0, i1, pad,
-                do_filter, gamma_const, brunt, wall, p_mot_shape, p_mot_scaled, area, v_pow,
+                p[c], raw_v, seg_v, qn, qg, qw, cum_n, cum_g, v, dv, lnv, h, full, ig0, ig1, i0,
+                pad, do_filter, gamma_const, brunt, wall, p_mot_shape, p_mot_scaled, area, v_pow,
                 v_m055, t_ivc, t_wall, wall_const, c1sp, c2vd, s_per_deg, vd, phi0, out[c],
             )  # fmt: skip
 
@@ -390,6 +434,166 @@ def _wrap_copy(row: FloatArray, start: int, dst: FloatArray) -> None:
         j = 0
 
 
+def _llvm_binary_double(name: str):
+    """A numba intrinsic f(a, b) -> float64 calling the LLVM intrinsic ``name`` with fast-math
+    flags (LLVM vectorises loop reductions over ``llvm.maxnum``/``llvm.minnum``; numba's ``max``
+    and ``a if a > b else b`` compile to NaN-aware compare-and-branch code that stays scalar)."""
+
+    def impl(typingctx, a, b):
+        sig = numba.types.float64(numba.types.float64, numba.types.float64)
+
+        def codegen(context, builder, signature, args):
+            dbl = llvm_ir.DoubleType()
+            fn = cgutils.get_or_insert_function(
+                builder.module, llvm_ir.FunctionType(dbl, [dbl, dbl]), name
+            )
+            return builder.call(fn, args, fastmath=("fast",))
+
+        return sig, codegen
+
+    return intrinsic(impl)
+
+
+_fmax = _llvm_binary_double("llvm.maxnum.f64")
+_fmin = _llvm_binary_double("llvm.minnum.f64")
+
+BLOCK = 128
+"""Samples per block of the first-argmax/argmin reductions (long enough that LLVM vectorises
+the loop over a block rather than unrolling it into a chain of scalar maxima)."""
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _first_argmax(x: FloatArray) -> tuple[float, int]:
+    """(max x, the first index k with x[k] = max x), as ``np.argmax`` (x without NaN): the
+    maximum of each block of BLOCK samples by a vectorised reduction, a strict comparison
+    between blocks (the first maximal block), then that block scanned for the first sample equal
+    to the maximum."""
+    n = x.size
+    nfull = n // BLOCK
+    best = x[0]
+    ib = 0
+    for b in range(nfull):
+        xb = x[b * BLOCK : (b + 1) * BLOCK]
+        mb = xb[0]
+        for j in range(BLOCK):
+            mb = _fmax(mb, xb[j])
+        if mb > best:
+            best = mb
+            ib = b
+    ibest = -1
+    for k in range(nfull * BLOCK, n):  # the tail, after every block
+        if x[k] > best:
+            best = x[k]
+            ibest = k
+    if ibest < 0:
+        ibest = ib * BLOCK
+        while ibest < n - 1 and x[ibest] != best:
+            ibest += 1
+    return best, ibest
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _first_argmax_diff(x: FloatArray, y: FloatArray) -> tuple[float, int]:
+    """:func:`_first_argmax` of x - y, without storing the difference (a loop that writes it
+    besides the rate of Eq. 17 does not vectorise)."""
+    n = x.size
+    nfull = n // BLOCK
+    best = x[0] - y[0]
+    ib = 0
+    for b in range(nfull):
+        xb = x[b * BLOCK : (b + 1) * BLOCK]
+        yb = y[b * BLOCK : (b + 1) * BLOCK]
+        mb = xb[0] - yb[0]
+        for j in range(BLOCK):
+            mb = _fmax(mb, xb[j] - yb[j])
+        if mb > best:
+            best = mb
+            ib = b
+    ibest = -1
+    for k in range(nfull * BLOCK, n):
+        if x[k] - y[k] > best:
+            best = x[k] - y[k]
+            ibest = k
+    if ibest < 0:
+        ibest = ib * BLOCK
+        while ibest < n - 1 and x[ibest] - y[ibest] != best:
+            ibest += 1
+    return best, ibest
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _first_argmin(x: FloatArray) -> tuple[float, int]:
+    """(min x, the first index k with x[k] = min x), as ``np.argmin``: see :func:`_first_argmax`."""
+    n = x.size
+    nfull = n // BLOCK
+    best = x[0]
+    ib = 0
+    for b in range(nfull):
+        xb = x[b * BLOCK : (b + 1) * BLOCK]
+        mb = xb[0]
+        for j in range(BLOCK):
+            mb = _fmin(mb, xb[j])
+        if mb < best:
+            best = mb
+            ib = b
+    ibest = -1
+    for k in range(nfull * BLOCK, n):
+        if x[k] < best:
+            best = x[k]
+            ibest = k
+    if ibest < 0:
+        ibest = ib * BLOCK
+        while ibest < n - 1 and x[ibest] != best:
+            ibest += 1
+    return best, ibest
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _cumulative_trapezoid(q: FloatArray, hh: float, cum: FloatArray) -> None:
+    """cum[0] = 0, cum[k] = cum[k - 1] + hh (q[k - 1] + q[k]) (the trapezoid rule, hh = h/2).
+
+    The running sum is latency-bound (each addition waits for the one before): four stretches
+    of the increments are summed side by side, then each stretch shifted by the totals of the
+    stretches before it (a vectorised pass); the last few increments follow serially. The sums
+    differ from the serial order by rounding only.
+    """
+    n = q.size
+    ln = (n - 1) // 4  # increments per stretch: stretch s holds k = 1 + s ln .. (s + 1) ln
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    cum[0] = 0.0
+    for j in range(1, ln + 1):
+        k1 = j + ln
+        k2 = k1 + ln
+        k3 = k2 + ln
+        s0 += hh * (q[j - 1] + q[j])
+        s1 += hh * (q[k1 - 1] + q[k1])
+        s2 += hh * (q[k2 - 1] + q[k2])
+        s3 += hh * (q[k3 - 1] + q[k3])
+        cum[j] = s0
+        cum[k1] = s1
+        cum[k2] = s2
+        cum[k3] = s3
+    off = s0
+    c1 = cum[ln + 1 : 2 * ln + 1]
+    for j in range(ln):
+        c1[j] += off
+    off += s1
+    c2 = cum[2 * ln + 1 : 3 * ln + 1]
+    for j in range(ln):
+        c2[j] += off
+    off += s2
+    c3 = cum[3 * ln + 1 : 4 * ln + 1]
+    for j in range(ln):
+        c3[j] += off
+    acc = off + s3
+    for k in range(4 * ln + 1, n):
+        acc += hh * (q[k - 1] + q[k])
+        cum[k] = acc
+
+
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _one_cycle(
     row: FloatArray,
@@ -398,6 +602,7 @@ def _one_cycle(
     qn: FloatArray,
     qg: FloatArray,
     qw: FloatArray,
+    cum_n: FloatArray,
     cum_g: FloatArray,
     v: FloatArray,
     dv: FloatArray,
@@ -407,7 +612,6 @@ def _one_cycle(
     ig0: int,
     ig1: int,
     i0: int,
-    i1: int,
     pad: int,
     do_filter: bool,
     gamma_const: float,
@@ -429,7 +633,7 @@ def _one_cycle(
     o: FloatArray,
 ) -> None:
     n = row.size
-    nw = i1 - i0 + 1
+    nw = qn.size
     inv2h = 0.5 / h
     gc = gamma_const / (gamma_const - 1.0)
     gi = 1.0 / (gamma_const - 1.0)
@@ -472,8 +676,8 @@ def _one_cycle(
         for k in range(nw):
             qn[k] = gc * seg0[k] * dvw[k] + gi * vw[k] * (segp[k] - segm[k]) * inv2h
     # peak of the unfiltered rate with the same gas properties (the filter's effect)
-    # (rates into cum_g as scratch, filled properly by the sweep below; the maximum in a loop of
-    # its own so that both loops vectorise)
+    # (rates into cum_g as scratch, filled properly below; the maximum in a loop of its own so
+    # that both loops vectorise)
     qpk_raw = -1e300
     if do_filter:
         if brunt:
@@ -485,8 +689,7 @@ def _one_cycle(
             for k in range(nw):
                 cum_g[k] = gc * raw0[k] * dvw[k] + gi * vw[k] * (rawp[k] - rawm[k]) * inv2h
         for k in range(nw):
-            q_raw = cum_g[k]
-            qpk_raw = q_raw if q_raw > qpk_raw else qpk_raw
+            qpk_raw = _fmax(qpk_raw, cum_g[k])
     # --- wall heat (gross = net + wall)
     if wall == 1:
         # Woschni, Heywood Eq. 12.19, h = 3.26 B^-0.2 (p/kPa)^0.8 T^-0.55 w^0.8, rearranged with
@@ -503,8 +706,7 @@ def _one_cycle(
         # from vectorising it)
         d_max = 0.0
         for k in range(nw):
-            d = seg0[k] - (pmw[k] * p_ivc if p_mot_scaled else pmw[k])
-            d_max = d if d > d_max else d_max
+            d_max = _fmax(d_max, seg0[k] - (pmw[k] * p_ivc if p_mot_scaled else pmw[k]))
         r_max = 1.0 + comb_rel * d_max
         if r_max > 8.0:  # outside the range of the Newton start: the libm power there
             for k in range(nw):
@@ -523,66 +725,24 @@ def _one_cycle(
             ln_t = ln_p + lnvw[k] - ln_mass_r
             hc = wall_const * vpw[k] * np.exp(0.8 * (ln_p - 11.512925464970229) - 0.4 * ln_t)
             qg[k] = qn[k] + hc * areaw[k] * (pk * vw[k] * inv_mass_r - t_wall) * s_per_deg
-    # --- one serial sweep: cumulative heat release (trapezoid), its running minimum and the
-    # minimum at its latest maximum, pmax, max dp/dphi and the peak rate (branch-free selects)
+    # --- cumulative heat release (trapezoid; starts at 0 at IVC), its first maximum and the first
+    # minimum at or before it; pmax, max dp/dphi, the peak rate: first maxima (as np.argmax), each
+    # by a reduction of its own that vectorises
     hh = 0.5 * h
-    cn = 0.0
-    cg = 0.0
-    cum_g[0] = 0.0
-    pmax = seg[pad]
-    ipmax = 0
-    dpmax = seg[pad + 1] - seg[pad - 1]
-    idpmax = 0
-    qpk = qn[0]
-    iqpk = 0
-    rmin_n = 0.0
-    irmin_n = 0
-    max_n = 0.0
-    min_at_max_n = 0.0
-    imin_at_max_n = 0
-    rmin_g = 0.0
-    irmin_g = 0
-    max_g = 0.0
-    min_at_max_g = 0.0
-    imin_at_max_g = 0
-    imax_g = 0
-    for k in range(1, nw):
-        q = qn[k]
-        cn += hh * (qn[k - 1] + q)
-        pk = seg0[k]
-        b = pk > pmax
-        pmax = pk if b else pmax
-        ipmax = k if b else ipmax
-        dp = segp[k] - segm[k]
-        b = dp > dpmax
-        dpmax = dp if b else dpmax
-        idpmax = k if b else idpmax
-        b = q > qpk
-        qpk = q if b else qpk
-        iqpk = k if b else iqpk
-        b = cn < rmin_n
-        rmin_n = cn if b else rmin_n
-        irmin_n = k if b else irmin_n
-        b = cn > max_n
-        max_n = cn if b else max_n
-        min_at_max_n = rmin_n if b else min_at_max_n
-        imin_at_max_n = irmin_n if b else imin_at_max_n
-        if wall != 0:
-            cg += hh * (qg[k - 1] + qg[k])
-            cum_g[k] = cg
-            b = cg < rmin_g
-            rmin_g = cg if b else rmin_g
-            irmin_g = k if b else irmin_g
-            b = cg > max_g
-            max_g = cg if b else max_g
-            min_at_max_g = rmin_g if b else min_at_max_g
-            imin_at_max_g = irmin_g if b else imin_at_max_g
-            imax_g = k if b else imax_g
-        else:
-            cum_g[k] = cn
-            imax_g = k if b else imax_g
-    if wall == 0:
-        max_g, min_at_max_g, imin_at_max_g = max_n, min_at_max_n, imin_at_max_n
+    _cumulative_trapezoid(qn, hh, cum_n)
+    max_n, imax_n = _first_argmax(cum_n)
+    min_at_max_n, imin_at_max_n = _first_argmin(cum_n[: imax_n + 1])
+    if wall != 0:
+        _cumulative_trapezoid(qg, hh, cum_g)
+        max_g, imax_g = _first_argmax(cum_g)
+        min_at_max_g, imin_at_max_g = _first_argmin(cum_g[: imax_g + 1])
+        cum_b = cum_g
+    else:
+        max_g, imax_g, min_at_max_g, imin_at_max_g = max_n, imax_n, min_at_max_n, imin_at_max_n
+        cum_b = cum_n
+    pmax, ipmax = _first_argmax(seg0)
+    dpmax, idpmax = _first_argmax_diff(segp, segm)
+    qpk, iqpk = _first_argmax(qn)
     if not do_filter:
         qpk_raw = qpk
     # --- burn points on the gross cumulative (= the net one without a wall-heat model)
@@ -592,11 +752,11 @@ def _one_cycle(
     kk = imin_at_max_g
     for m in range(3):
         level = min_at_max_g + fr[m] * span
-        while kk < imax_g and cum_g[kk] < level:
+        while kk < imax_g and cum_b[kk] < level:
             kk += 1
-        if kk > imin_at_max_g and cum_g[kk] >= level:
-            q0 = cum_g[kk - 1]
-            ca[m] = phi0 + (i0 + kk - 1 + (level - q0) / (cum_g[kk] - q0)) * h
+        if kk > imin_at_max_g and cum_b[kk] >= level:
+            q0 = cum_b[kk - 1]
+            ca[m] = phi0 + (i0 + kk - 1 + (level - q0) / (cum_b[kk] - q0)) * h
         else:
             ca[m] = phi0 + (i0 + kk) * h
     o[0] = imep_net
@@ -647,6 +807,24 @@ def _polytropic_shape(
     return (v[i0] / v) ** n_exp
 
 
+@functools.lru_cache(maxsize=64)
+def _filter_sections(
+    h: float, kind: str, order: int, cutoff_per_deg: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """The kernel's filter: the sections of :func:`pipelines.heat_release.lowpass_sos` and their
+    steady state ``sosfilt_zi`` (None = no filter). Cached (internal, only read by the kernel):
+    designing them takes about a millisecond, as long as filtering some fifty cycles."""
+    cfg = HeatReleaseConfig(
+        filter_kind=kind, filter_order=order, filter_cutoff_per_deg=cutoff_per_deg
+    )  # type: ignore[arg-type]
+    sos = lowpass_sos(h, cfg)
+    if sos is None:
+        return None
+    from scipy import signal  # (as in pipelines.heat_release: only where a filter is made)
+
+    return np.ascontiguousarray(sos), np.ascontiguousarray(signal.sosfilt_zi(sos))
+
+
 def cycle_metrics(
     crank_deg: npt.ArrayLike,
     pressure_pa: npt.ArrayLike,
@@ -660,11 +838,13 @@ def cycle_metrics(
     """Every metric of :data:`METRIC_COLUMNS` for each cycle, by the fused numba kernel.
 
     Same definitions and numbers as :func:`cycle_metrics_reference` (a test holds them together):
-    the kernel filters the closed window [IVC, EVO] plus ten cut-off periods either side (taken
-    periodically from the same cycle) forward and backward with the same Butterworth sections,
-    then in one sweep computes Eq. 17 (constant or Brunt gamma), the wall heat (Woschni/Hohenberg),
-    the cumulative heat release and its running extrema, pmax, max dp/dphi and the peak NHRR; a
-    short second sweep finds CA10/50/90. ``pressure_pa``: ``(n,)`` or ``(cycles, n)``.
+    the kernel filters the closed window [IVC, EVO] plus :data:`KERNEL_SETTLING_PERIODS` cut-off
+    periods either side (taken periodically from the same cycle) forward and backward with the
+    same Butterworth sections, then, over the window of each cycle while it is in the cache,
+    computes Eq. 17 (constant or Brunt gamma) and the wall heat (Woschni/Hohenberg) in vectorised
+    loops, the cumulative heat release by a running sum, its first maximum and the minimum before
+    it, pmax, max dp/dphi and the peak NHRR by vectorised reductions, and CA10/50/90 by a short
+    search. ``pressure_pa``: ``(n,)`` or ``(cycles, n)``.
     ``motored_pressure_pa`` (n,) replaces the polytropic motored reference of Woschni's term.
     """
     cfg = config or HeatReleaseConfig()
@@ -674,17 +854,17 @@ def cycle_metrics(
     if p2.shape[-1] != phi.size:
         raise ValueError(f"pressure has {p2.shape[-1]} points per cycle, the grid {phi.size}")
     h = grid_step_deg(phi)
-    full = is_full_cycle(phi)
+    full = abs(phi.size * h - CYCLE_DEG) < 1e-6 * CYCLE_DEG  # is_full_cycle, the grid checked once
     n = phi.size
     v, dv, lnv, area, v_m006, v_m055 = _grid_arrays(geometry, float(phi[0]), h, n)
     ig0, ig1 = window_indices(phi, -180.0, 180.0)
     i0, i1 = window_indices(phi, cfg.ivc_deg, cfg.evo_deg)
-    sos = lowpass_sos(h, cfg)
-    if sos is None:
+    sections = _filter_sections(h, cfg.filter_kind, cfg.filter_order, cfg.filter_cutoff_per_deg)
+    if sections is None:
         pad, sos_arr, zi = 1, np.zeros((1, 6)), np.zeros((1, 2))
     else:
         pad = int(np.ceil(KERNEL_SETTLING_PERIODS / cfg.filter_cutoff_per_deg / h))
-        sos_arr, zi = np.ascontiguousarray(sos), np.ascontiguousarray(signal.sosfilt_zi(sos))
+        sos_arr, zi = sections
     if i0 - pad < 0 or i1 + pad >= n:
         if not full or 2 * pad + (i1 - i0 + 1) > n:
             raise ValueError(
@@ -709,7 +889,7 @@ def cycle_metrics(
         wall_const = cfg.wall_heat_scale * 130.0 * (sp + 1.4) ** 0.8
     out = np.empty((p2.shape[0], _N_MET))
     _metrics_kernel(
-        p2, v, dv, lnv, h, full, ig0, ig1, i0, i1, pad, sos_arr, zi, sos is not None,
+        p2, v, dv, lnv, h, full, ig0, ig1, i0, i1, pad, sos_arr, zi, sections is not None,
         float(cfg.gamma), cfg.gamma_model == "brunt", wall, p_mot_shape, scaled,
         area, v_m006, v_m055, float(t_ivc),
         cfg.gas_constant_j_per_kgk, cfg.wall_temperature_k, wall_const,

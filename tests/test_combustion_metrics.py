@@ -178,6 +178,25 @@ def test_kernel_wraps_a_window_across_the_end_of_a_shifted_grid() -> None:
         np.testing.assert_allclose(fast[k], ref[k], rtol=0, atol=1e-6 * scale, err_msg=k)
 
 
+def test_unfiltered_kernel_wraps_a_window_that_starts_the_grid() -> None:
+    # a full cycle whose grid starts at IVC: the unfiltered kernel's one-sample margin before the
+    # window comes from the end of the row (copied), elsewhere the window is read in place
+    phi = -180.0 + 0.1 * np.arange(7200)
+    p = _noisy_cycles(phi, AJM, 3, seed=7)
+    for cfg in (
+        HeatReleaseConfig(filter_kind="none", ivc_deg=-180.0),
+        HeatReleaseConfig(
+            filter_kind="none", ivc_deg=-180.0, gamma_model="brunt", wall_heat="woschni"
+        ),
+    ):
+        kw = {"speed_rpm": 1800.0, "intake_temperature_k": 305.0, "config": cfg}
+        fast = cycle_metrics(phi, p, AJM, **kw)
+        ref = cycle_metrics_reference(phi, p, AJM, **kw)
+        for k in METRIC_COLUMNS:
+            scale = max(1.0, float(np.max(np.abs(ref[k]))))
+            np.testing.assert_allclose(fast[k], ref[k], rtol=0, atol=1e-6 * scale, err_msg=k)
+
+
 def test_motored_pressure_reference_is_used_by_both_implementations() -> None:
     p = _noisy_cycles(PHI, AJM, 3, seed=11)
     cfg = HeatReleaseConfig(gamma_model="brunt", wall_heat="woschni")
