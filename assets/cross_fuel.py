@@ -6,13 +6,14 @@ the campaign report with the paper's figures. The comparisons themselves are the
 from pathlib import Path
 
 import dagster as dg
+import duckdb
 import polars as pl
 from upath import UPath
 
 from assets import warehouse_views
 from assets.bench_landing import rejections_frame
+from assets.compaction import read_compacted
 from assets.figures import markdown_table, save_figure
-from assets.io_manager import read_artefact
 from assets.resources import CyclebenchSettings
 from pipelines import plots_emissions, report
 from pipelines.emissions import cycle_weighted_emissions as weight_by_cycle_share
@@ -20,6 +21,8 @@ from pipelines.fuels import fuel_properties_table
 
 GROUP = "cross_fuel"
 PER_MEASUREMENT = ["emissions", "substitution_ratio", "combustion_metrics", "heat_release"]
+FIG10_CRANK_RANGE_DEG = (-40.0, 80.0)
+"""Crank-angle window of Fig. 10 (:func:`pipelines.plots_combustion.plot_pressure_and_hrr`)."""
 
 
 @dg.asset(
@@ -46,7 +49,7 @@ def cycle_weighted_emissions(
     settings: CyclebenchSettings,
     operating_points: pl.DataFrame,
 ) -> pl.DataFrame:
-    emissions = read_artefact(settings.warehouse, "emissions")
+    emissions = read_compacted(settings.warehouse, "emissions")
     if emissions is None or emissions.height == 0:
         context.log.warning("no fired measurement in the warehouse yet")
         return pl.DataFrame(
@@ -107,17 +110,65 @@ def figure_10_by_op(heat_release: pl.DataFrame, campaign: str) -> dict[str, byte
             trace = motored.filter(pl.col("measurement") == nearest).with_columns(op=pl.lit(op))
             curves = pl.concat([curves, trace], how="diagonal_relaxed")
         out[f"fig10_{op}"] = plot_pressure_and_hrr(
-            curves, op, title=f"Fig. 10: pressure and NHRR at {op} ({campaign})"
+            curves,
+            op,
+            crank_range_deg=FIG10_CRANK_RANGE_DEG,
+            title=f"Fig. 10: pressure and NHRR at {op} ({campaign})",
         )
     return out
 
 
-def _query(con, view: str, campaign: str) -> pl.DataFrame | None:
-    try:
-        frame = con.sql(f"SELECT * FROM {view}").pl()
-    except Exception:
-        return None
-    return frame.filter(pl.col("campaign") == campaign) if "campaign" in frame.columns else frame
+REPORT_VIEWS = (
+    "emissions_by_op_and_fuel",
+    "substitution_ratio",
+    "fuel_properties",
+    "substitution_ratio_table",
+    "combustion_by_op_and_fuel",
+    "change_vs_df100",
+    "cycle_weighted_by_fuel",
+)
+"""The views the report tabulates or plots, each read once for every campaign."""
+
+
+class ByCampaign:
+    """One view's rows read once, handed out per campaign in the view's own order (a view
+    without a ``campaign`` column is the same for every campaign; a missing view is None).
+
+    The report used to run every view once per campaign and keep that campaign's rows, so each
+    campaign cost a read of the whole warehouse: quadratic in the number of campaigns."""
+
+    def __init__(self, con: duckdb.DuckDBPyConnection, view: str) -> None:
+        try:
+            self.frame: pl.DataFrame | None = con.sql(f"SELECT * FROM {view}").pl()
+        except Exception:  # a view not there (yet): the report says so instead
+            self.frame = None
+        self.parts: dict[str, pl.DataFrame] = {}
+        if self.frame is not None and "campaign" in self.frame.columns:
+            self.parts = {
+                key[0]: part
+                for key, part in self.frame.partition_by(
+                    "campaign", as_dict=True, maintain_order=True
+                ).items()
+            }
+
+    def rows(self, campaign: str) -> pl.DataFrame | None:
+        if self.frame is None or "campaign" not in self.frame.columns:
+            return self.frame
+        return self.parts.get(campaign, self.frame.clear())
+
+
+def heat_release_with_speed(con: duckdb.DuckDBPyConnection, campaign: str) -> pl.DataFrame:
+    """One campaign's mean-cycle heat release with the measurement's speed, for Fig. 10: only the
+    rows and columns the figure uses (its crank-angle window), read by a filter on ``campaign``
+    that DuckDB resolves from the compact files' statistics."""
+    lo, hi = FIG10_CRANK_RANGE_DEG
+    return con.sql(
+        "SELECT h.*, m.speed_rpm FROM heat_release h JOIN combustion_metrics m "
+        "ON h.campaign = m.campaign AND h.measurement = m.measurement "
+        "WHERE h.campaign = $campaign AND m.campaign = $campaign "
+        "AND h.crank_deg BETWEEN $lo AND $hi",
+        params={"campaign": campaign, "lo": lo, "hi": hi},
+    ).pl()
 
 
 @dg.asset(
@@ -142,15 +193,12 @@ def campaign_report(
             ).fetchall()
         ]
         rejected = rejections_frame(settings.warehouse, settings.landing_path)
+        tables = {view: ByCampaign(con, view) for view in REPORT_VIEWS}
         for campaign in campaigns:
-            emissions = _query(con, "emissions_by_op_and_fuel", campaign)
-            sr = _query(con, "substitution_ratio", campaign)
+            emissions = tables["emissions_by_op_and_fuel"].rows(campaign)
+            sr = tables["substitution_ratio"].rows(campaign)
             hr = (
-                con.sql(
-                    "SELECT h.*, m.speed_rpm FROM heat_release h JOIN combustion_metrics m "
-                    "ON h.campaign = m.campaign AND h.measurement = m.measurement WHERE h.campaign = ?",
-                    params=[campaign],
-                ).pl()
+                heat_release_with_speed(con, campaign)
                 if {"heat_release", "combustion_metrics"} <= set(views["artefacts"])
                 else None
             )
@@ -169,12 +217,12 @@ def campaign_report(
             names = {key: f"{key}.png" for key in figures}
             blocks = report.campaign_report_blocks(
                 campaign,
-                fuel_properties=_query(con, "fuel_properties", campaign),
-                substitution_ratio_table=_query(con, "substitution_ratio_table", campaign),
+                fuel_properties=tables["fuel_properties"].rows(campaign),
+                substitution_ratio_table=tables["substitution_ratio_table"].rows(campaign),
                 emissions_by_op=emissions,
-                combustion_by_op=_query(con, "combustion_by_op_and_fuel", campaign),
-                change_vs_df100=_query(con, "change_vs_df100", campaign),
-                cycle_weighted=_query(con, "cycle_weighted_by_fuel", campaign),
+                combustion_by_op=tables["combustion_by_op_and_fuel"].rows(campaign),
+                change_vs_df100=tables["change_vs_df100"].rows(campaign),
+                cycle_weighted=tables["cycle_weighted_by_fuel"].rows(campaign),
                 figures=names,
                 checks=[
                     f"set aside: {r['measurement']} ({r['rule']})"

@@ -1,7 +1,11 @@
 """``<warehouse>/warehouse.duckdb``: a DuckDB file that holds only views over the Parquet files.
 
-One view per artefact, named after the artefact, over ``<warehouse>/<artefact>/**/data.parquet``;
-then one view per question in ``sql/*.sql`` (a single SELECT each), named after the file's stem.
+One view per artefact, named after the artefact, over ``<warehouse>/<artefact>/**/data.parquet``,
+except for the per-measurement summary artefacts of :data:`assets.compaction.COMPACTED`, whose view
+reads their compact files instead (the same rows in one file,
+``<artefact>/all_campaigns.parquet``, for the one-row-per-measurement ones, else one per campaign,
+``<artefact>/campaign=*/campaign.parquet``; refreshed first, see :mod:`assets.compaction`); then
+one view per question in ``sql/*.sql`` (a single SELECT each), named after the file's stem.
 The file is rebuilt beside the old one and renamed over it, under a file lock, so that read-only
 readers (``cyclebench sql``, ``duckdb.connect(..., read_only=True)``) never meet a lock or a
 half-built catalogue: they keep the old file open until they reconnect.
@@ -9,7 +13,6 @@ half-built catalogue: they keep the old file open until they reconnect.
 
 from __future__ import annotations
 
-import fcntl
 import os
 import re
 import tempfile
@@ -21,6 +24,7 @@ from pathlib import Path
 import duckdb
 import polars as pl
 
+from assets import compaction
 from assets.resources import REPO_ROOT
 
 DB_FILE = "warehouse.duckdb"
@@ -56,13 +60,17 @@ def sql_literal(text: str) -> str:
 
 @contextmanager
 def _locked(root: Path) -> Iterator[None]:
-    root.mkdir(parents=True, exist_ok=True)
-    with open(root / ".warehouse.lock", "a+") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    with compaction.warehouse_lock(root):
+        yield
+
+
+def view_source(root: Path, name: str) -> str:
+    """The ``read_parquet`` expression of artefact ``name``'s view: its compact files for a
+    compacted artefact that has them (:func:`assets.compaction.view_files`), else every
+    ``data.parquet`` under its folder."""
+    resolved = root.resolve()
+    pattern = compaction.view_files(resolved, name) or str(resolved / name / "**" / "data.parquet")
+    return f"read_parquet({sql_literal(pattern)}, union_by_name = true, hive_partitioning = false)"
 
 
 def existing_views(db_path: Path) -> set[str]:
@@ -81,24 +89,23 @@ def existing_views(db_path: Path) -> set[str]:
 
 
 def rebuild_views(base_path: object, sql_dir: Path = SQL_DIR) -> dict[str, list[str]]:
-    """Rebuild the view file atomically. Returns ``{"artefacts": [...], "questions": [...],
-    "skipped": [...]}`` (a question is skipped while an artefact it reads does not exist yet)."""
+    """Refresh the compact files (:func:`assets.compaction.refresh_compacted`, every campaign),
+    then rebuild the view file atomically, both under the warehouse lock. Returns
+    ``{"artefacts": [...], "questions": [...], "skipped": [...]}`` (a question is skipped while
+    an artefact it reads does not exist yet)."""
     root = _local_root(base_path)
     if root is None:
         return {"artefacts": [], "questions": [], "skipped": ["object-store warehouse: no views"]}
     report: dict[str, list[str]] = {"artefacts": [], "questions": [], "skipped": []}
     with _locked(root):
+        compaction.refresh_compacted_unlocked(root)
         fd, tmp_name = tempfile.mkstemp(prefix=".warehouse.", suffix=".duckdb.tmp", dir=root)
         os.close(fd)
         os.unlink(tmp_name)  # duckdb wants to create the file itself
         try:
             with duckdb.connect(tmp_name) as con:
                 for name in artefact_names(root):
-                    pattern = str((root / name).resolve() / "**" / "data.parquet")
-                    con.execute(
-                        f"CREATE VIEW {name} AS SELECT * FROM read_parquet("
-                        f"{sql_literal(pattern)}, union_by_name = true, hive_partitioning = false)"
-                    )
+                    con.execute(f"CREATE VIEW {name} AS SELECT * FROM {view_source(root, name)}")
                     report["artefacts"].append(name)
                 for path in question_files(sql_dir):
                     query = path.read_text().strip().rstrip(";")
