@@ -339,7 +339,7 @@ def _pow08_newton(r: float) -> float:
     return r * z
 
 
-@numba.njit(cache=True, fastmath=True, error_model="numpy")
+@numba.njit(cache=True, fastmath=True, error_model="numpy", nogil=True)
 def _metrics_kernel(
     p: FloatArray,
     v: FloatArray,
@@ -374,6 +374,7 @@ def _metrics_kernel(
     phi0: float,
     out: FloatArray,
 ) -> None:
+    # (nogil: the bench steps analyse several measurements at once in threads)
     n_cyc, n = p.shape
     nw = i1 - i0 + 1
     seg_len = nw + 2 * pad
