@@ -26,6 +26,7 @@ from assets.bench_landing import (
     purge_measurement,
     record_rejection,
 )
+from assets.compaction import COMPACTED, refresh_compacted
 from assets.io_manager import (
     partition_path,
     read_artefact,
@@ -135,6 +136,42 @@ def for_each_measurement(
     # Measurements are independent: overlap them on the machine's cores (the readers, numba
     # kernels and Parquet codecs release the GIL for most of their time).
     workers = max(1, min(MEASUREMENT_WORKERS, len(keys)))
+    try:
+        _attempt_all(context, settings, stage, keys, attempt, workers, done, set_aside, skipped)
+    finally:
+        # the views read compacted copies of the summary artefacts: bring those of the campaigns
+        # touched up to date, also when a single-measurement run fails after a purge
+        written = {key.path[-1] for key in context.selected_asset_keys}
+        refresh_compacted(
+            settings.warehouse,
+            campaigns={k.partition("/")[0] for k in keys},
+            artefacts=sorted(written.intersection(COMPACTED) or COMPACTED),
+        )
+    if len(keys) == 1 and skipped:
+        raise dg.Failure(
+            description=f"{keys[0]}: its upstream artefact is missing (set aside "
+            "earlier; see rejected_measurements)"
+        )
+    return dg.MaterializeResult(
+        metadata={
+            "measurements": len(done),
+            "set_aside": dg.MetadataValue.json(set_aside),
+            "skipped_upstream_missing": dg.MetadataValue.json(skipped),
+        }
+    )
+
+
+def _attempt_all(
+    context: dg.AssetExecutionContext,
+    settings: CyclebenchSettings,
+    stage: str,
+    keys: list[str],
+    attempt: Callable[[str], tuple[dict[str, float] | None, BenchDataError | None]],
+    workers: int,
+    done: list[str],
+    set_aside: list[str],
+    skipped: list[str],
+) -> None:
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix=stage) as pool:
         outcomes = pool.map(attempt, keys)
         for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
@@ -155,18 +192,6 @@ def for_each_measurement(
                     metadata={"rule": err.rule, "file": err.path},
                 ) from err
             set_aside.append(key)
-    if len(keys) == 1 and skipped:
-        raise dg.Failure(
-            description=f"{keys[0]}: its upstream artefact is missing (set aside "
-            "earlier; see rejected_measurements)"
-        )
-    return dg.MaterializeResult(
-        metadata={
-            "measurements": len(done),
-            "set_aside": dg.MetadataValue.json(set_aside),
-            "skipped_upstream_missing": dg.MetadataValue.json(skipped),
-        }
-    )
 
 
 # ------------------------------------------------------------------------------ raw_captures

@@ -17,6 +17,7 @@ import dagster as dg
 import polars as pl
 from upath import UPath
 
+from assets.compaction import refresh_compacted
 from assets.partitions import MEASUREMENT_PARTITIONS_NAME, measurement_key, split_measurement_key
 from pipelines.bench_contract import (
     Campaign,
@@ -153,6 +154,8 @@ def purge_measurement(warehouse: str, key: str) -> list[str]:
                 folder.rmdir()
             except OSError:
                 pass
+    if removed:
+        refresh_compacted(warehouse, campaigns={campaign})
     return removed
 
 

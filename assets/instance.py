@@ -86,7 +86,7 @@ class PooledSqliteEventLogStorage(SqliteEventLogStorage):
         super().dispose()
 
 
-DAGSTER_YAML = """\
+DAGSTER_YAML_TEMPLATE = """\
 # written by cyclebench: local instance, telemetry off, pooled SQLite event log (assets/instance.py)
 telemetry:
   enabled: false
@@ -105,7 +105,7 @@ event_log_storage:
 
 def dagster_yaml(home: Path) -> str:
     """The instance configuration cyclebench writes into ``home`` (``$DAGSTER_HOME``)."""
-    return DAGSTER_YAML.format(home=home)
+    return DAGSTER_YAML_TEMPLATE.format(home=home)
 
 
 def ensure_dagster_home(warehouse: Path) -> Path:

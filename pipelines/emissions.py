@@ -404,6 +404,9 @@ def cycle_weighted_emissions(
         .agg(pl.col(value_cols).mean())
         .join(shares, on="op", how="inner")
         .with_columns(w=pl.col(share_column) / total_share)
+        # (in a fixed order: group_by hands groups out in any order, and the weighted sums
+        # below would then differ in the last bit from run to run)
+        .sort("campaign", "fuel", "op")
     )
     weighted_power = (pl.col("w") * pl.col("power_kw")).sum()
     aggs = [
@@ -417,7 +420,7 @@ def cycle_weighted_emissions(
             )
         )
     return (
-        per_op.group_by("campaign", "fuel")
+        per_op.group_by("campaign", "fuel", maintain_order=True)
         .agg(
             *aggs,
             (100.0 * pl.col("w").sum()).alias("cycle_share_covered_pct"),

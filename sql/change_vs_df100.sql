@@ -10,7 +10,9 @@ WITH em AS (
         avg(lambda_brettschneider) AS lambda_brettschneider,
         avg(nox_g_per_kwh) AS nox_g_per_kwh,
         avg(co_g_per_kwh) AS co_g_per_kwh,
-        avg(co2_g_per_kwh) AS co2_g_per_kwh
+        avg(co2_g_per_kwh) AS co2_g_per_kwh,
+        try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) AS op_no,
+        try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) AS fuel_no
     FROM emissions
     WHERE fuel IS NOT NULL
     GROUP BY campaign, op, fuel
@@ -30,13 +32,15 @@ cm AS (
         avg(ca50_deg) AS ca50_deg,
         avg(ca90_deg) AS ca90_deg,
         avg(burn_duration_deg) AS burn_duration_deg,
-        avg(total_hr_j) AS total_hr_j
+        avg(total_hr_j) AS total_hr_j,
+        try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) AS op_no,
+        try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) AS fuel_no
     FROM combustion_metrics
     WHERE fuel IS NOT NULL
     GROUP BY campaign, op, fuel
 ),
 long AS (
-    SELECT 'emissions' AS source, campaign, op, fuel, metric, value
+    SELECT 'emissions' AS source, campaign, op, fuel, op_no, fuel_no, metric, value
     FROM (
         UNPIVOT em
         ON nox_ppm, co_ppm, co2_pct, o2_pct, lambda_o2, lambda_brettschneider,
@@ -44,7 +48,7 @@ long AS (
         INTO NAME metric VALUE value
     )
     UNION ALL
-    SELECT 'combustion_metrics' AS source, campaign, op, fuel, metric, value
+    SELECT 'combustion_metrics' AS source, campaign, op, fuel, op_no, fuel_no, metric, value
     FROM (
         UNPIVOT cm
         ON imep_net_bar, imep_gross_bar, pmep_bar, cov_imep_pct, pmax_bar, pmax_deg,
@@ -68,9 +72,9 @@ JOIN long AS r
     ON r.campaign = l.campaign AND r.op = l.op AND r.metric = l.metric AND r.fuel = 'DF100'
 ORDER BY
     l.campaign,
-    try_cast(regexp_extract(l.op, '(\d+)$', 1) AS INTEGER) NULLS LAST,
+    l.op_no NULLS LAST,
     l.op,
     l.source DESC,
     l.metric,
-    try_cast(regexp_extract(l.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    l.fuel_no DESC NULLS LAST,
     l.fuel

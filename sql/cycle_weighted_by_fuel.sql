@@ -9,7 +9,7 @@ SELECT
     100.0 * (w.co_g_per_kwh - r.co_g_per_kwh) / r.co_g_per_kwh AS co_change_vs_df100_pct,
     100.0 * (w.co2_g_per_kwh - r.co2_g_per_kwh) / r.co2_g_per_kwh AS co2_change_vs_df100_pct,
     w.cycle_share_covered_pct,
-    w.cycle_share_covered_pct = r.cycle_share_covered_pct AS same_coverage_as_df100
+    abs(w.cycle_share_covered_pct - r.cycle_share_covered_pct) < 1e-9 AS same_coverage_as_df100
 FROM cycle_weighted_emissions AS w
 LEFT JOIN cycle_weighted_emissions AS r
     ON r.campaign = w.campaign AND r.fuel = 'DF100'

@@ -85,7 +85,7 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> dict:
     import dagster as dg
 
     from assets.bench_landing import register_measurements
-    from assets.instance import DAGSTER_YAML
+    from assets.instance import dagster_yaml
 
     root = tmp_path_factory.mktemp("executors")
     landing, home = root / "landing", root / "dagster_home"
@@ -94,7 +94,7 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> dict:
         landing, ops, fuels=("DF100", "DF70"), seed=5, n_cycles=N_CYCLES, log_duration_s=40
     )
     home.mkdir()
-    (home / "dagster.yaml").write_text(DAGSTER_YAML)
+    (home / "dagster.yaml").write_text(dagster_yaml(home))
     with dg.DagsterInstance.from_config(str(home)) as instance:
         keys = register_measurements(instance, landing, progress=lambda _m: None)
     assert len(keys) == 3  # 1 OP x 2 fuels + its motored recording
