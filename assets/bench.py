@@ -139,14 +139,16 @@ def for_each_measurement(
     try:
         _attempt_all(context, settings, stage, keys, attempt, workers, done, set_aside, skipped)
     finally:
-        # the views read compacted copies of the summary artefacts: bring those of the campaigns
-        # touched up to date, also when a single-measurement run fails after a purge
-        written = {key.path[-1] for key in context.selected_asset_keys}
-        refresh_compacted(
-            settings.warehouse,
-            campaigns={k.partition("/")[0] for k in keys},
-            artefacts=sorted(written.intersection(COMPACTED) or COMPACTED),
-        )
+        # the views read compacted copies of the summary artefacts: bring those this step wrote
+        # up to date for the campaigns touched, also when a single-measurement run fails (a
+        # purge refreshes its own campaign)
+        written = {key.path[-1] for key in context.selected_asset_keys}.intersection(COMPACTED)
+        if written:
+            refresh_compacted(
+                settings.warehouse,
+                campaigns={k.partition("/")[0] for k in keys},
+                artefacts=sorted(written),
+            )
     if len(keys) == 1 and skipped:
         raise dg.Failure(
             description=f"{keys[0]}: its upstream artefact is missing (set aside "

@@ -203,7 +203,11 @@ QUERIES = [
 ]
 
 
-def query_latency_ms(warehouse: Path, repeats: int) -> dict[str, float]:
+def query_latency_ms(warehouse: Path, repeats: int, fetch: str = "arrow") -> dict[str, float]:
+    """Median latency of each cross-fuel question, from the SQL text to its whole result in
+    memory: as an Arrow table (``fetch="arrow"``, what ``.pl()``/``.df()`` and ``cyclebench sql``
+    build on), or as Python tuples (``fetch="fetchall"``, which adds the conversion of every
+    value to a Python object: 100 ms for change_vs_df100's 61,600 rows at 3,500 measurements)."""
     import duckdb
 
     out = {}
@@ -213,7 +217,7 @@ def query_latency_ms(warehouse: Path, repeats: int) -> dict[str, float]:
             times = []
             for _ in range(repeats):
                 s = time.perf_counter()
-                con.sql(sql).fetchall()
+                getattr(con.sql(sql), fetch)()
                 times.append(1e3 * (time.perf_counter() - s))
             out[q] = statistics.median(times)
     return out
@@ -243,6 +247,7 @@ def main() -> None:
         accounting = run_accounting(wh / ".dagster", n_runs=3)
         direct = direct_compute(landing)
         latency = query_latency_ms(wh, args.repeats)
+        latency_tuples = query_latency_ms(wh, args.repeats, fetch="fetchall")
     compute = direct["cycle_half_s"] + direct["read_s"] + direct["bench_compute_s"]
     user_code = sum(r["user_code_s"] for r in accounting.values())
     dagster_in_runs = sum(r["dagster_s"] for r in accounting.values())
@@ -269,6 +274,7 @@ def main() -> None:
         "jobs_total_s": sum(phases.values()),
         "outside_jobs_s": second - sum(phases.values()),
         "query_latency_ms": latency,
+        "query_latency_fetchall_ms": latency_tuples,
     }
     (out / "bench_demo.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))

@@ -124,6 +124,7 @@ def run_size(root: Path, landing: Path, n: int, n_cycles: int, repeats: int) -> 
         "warehouse_mb": folder_bytes(wh) / 1e6,
         "raw_captures_mb": folder_bytes(wh / "raw_captures") / 1e6,
         "query_latency_ms": query_latency_ms(wh, repeats),
+        "query_latency_fetchall_ms": query_latency_ms(wh, repeats, fetch="fetchall"),
     }
 
 
