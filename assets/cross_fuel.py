@@ -15,7 +15,7 @@ from assets.bench_landing import rejections_frame
 from assets.compaction import read_compacted
 from assets.figures import markdown_table, save_figure
 from assets.resources import CyclebenchSettings
-from pipelines import plots_emissions, report
+from pipelines import report
 from pipelines.emissions import cycle_weighted_emissions as weight_by_cycle_share
 from pipelines.fuels import fuel_properties_table
 
@@ -98,7 +98,7 @@ def figure_10_by_op(heat_release: pl.DataFrame, campaign: str) -> dict[str, byte
     fired = heat_release.filter(pl.col("mode") == "fired")
     motored = heat_release.filter(pl.col("mode") == "motored")
     out = {}
-    for op in sorted(fired["op"].unique().to_list(), key=plots_emissions.natural_key):
+    for op in sorted(fired["op"].unique().to_list(), key=report.natural_key):
         curves = fired.filter(pl.col("op") == op)
         if motored.height:
             speed = float(curves["speed_rpm"][0])
@@ -192,6 +192,8 @@ def campaign_report(
                 "SELECT DISTINCT campaign FROM pressure_cycles ORDER BY 1"
             ).fetchall()
         ]
+        from pipelines import plots_emissions  # matplotlib: loaded by the runs that draw
+
         rejected = rejections_frame(settings.warehouse, settings.landing_path)
         tables = {view: ByCampaign(con, view) for view in REPORT_VIEWS}
         for campaign in campaigns:
