@@ -82,16 +82,17 @@ def register_measurements(
     for label, reason in refused:
         progress(f"set aside {label}: {reason}")
     known = instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
+    wanted = set(keys)
     if prune:
-        stale = [k for k in known if k not in set(keys)]
+        stale = [k for k in known if k not in wanted]
         for key in stale:
             instance.delete_dynamic_partition(MEASUREMENT_PARTITIONS_NAME, key)
-        known = [k for k in known if k not in set(stale)]
-    new = [k for k in keys if k not in set(known)]
+        known = [k for k in known if k in wanted]
+    known_set = set(known)
+    new = [k for k in keys if k not in known_set]
     if new:
         instance.add_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME, new)
     ordered = instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
-    wanted = set(keys)
     return [k for k in ordered if k in wanted]
 
 
