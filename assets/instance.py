@@ -8,6 +8,10 @@ asset stores planned, materialisation and check events (about 900 events for the
 
 - one pooled SQLAlchemy engine per database file, kept for the few most recent files, instead of a
   new engine and connection for every statement;
+- events handed over in batches (Dagster does so for the planned and materialisation events of a
+  run over many partitions when ``DAGSTER_EVENT_BATCH_SIZE`` is set, which
+  :func:`ensure_dagster_home` does: 1000 unless set) are stored in one transaction per database
+  file, not one per event;
 - ``PRAGMA synchronous = NORMAL`` on its connections. The databases are in WAL mode already
   (Dagster sets it); in WAL mode NORMAL skips the fsync of every commit and syncs at checkpoints, so
   the database stays consistent after a crash and at worst loses the last events before a power
@@ -17,17 +21,21 @@ asset stores planned, materialisation and check events (about 900 events for the
 from __future__ import annotations
 
 import os
+import threading
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import sqlalchemy as db
+from dagster._core.events.log import EventLogEntry
 from dagster._core.storage.event_log.sqlite.sqlite_event_log import SqliteEventLogStorage
 from dagster._serdes import ConfigurableClassData
 
 SQLITE_BUSY_TIMEOUT_S = 120
+EVENT_BATCH_SIZE = 1000
+"""Events Dagster hands to the storage at once (``DAGSTER_EVENT_BATCH_SIZE``)."""
 MAX_ENGINES = 8
 """Database files whose engine stays open (the index + the runs being written or watched)."""
 
@@ -44,6 +52,7 @@ class PooledSqliteEventLogStorage(SqliteEventLogStorage):
 
     def __init__(self, base_dir: str, inst_data: ConfigurableClassData | None = None):
         self._engines: OrderedDict[str, db.engine.Engine] = OrderedDict()
+        self._batch_state = threading.local()
         super().__init__(base_dir, inst_data=inst_data)
 
     @classmethod
@@ -75,9 +84,40 @@ class PooledSqliteEventLogStorage(SqliteEventLogStorage):
 
     @contextmanager
     def _connect(self, shard: str) -> Iterator[db.engine.Connection]:
+        batch = getattr(self._batch_state, "connections", None)
+        if batch is not None:  # inside store_event_batch (this thread holds the lock already)
+            conn = batch.get(shard)
+            if conn is None:
+                conn = self._engine(shard).connect()
+                conn.begin()
+                batch[shard] = conn
+            yield conn
+            return
         with self._db_lock:
             with self._engine(shard).connect() as conn, conn.begin():
                 yield conn
+
+    def store_event_batch(self, events: Sequence[EventLogEntry]) -> None:
+        """Store ``events`` (a batch Dagster hands over when ``DAGSTER_EVENT_BATCH_SIZE`` is set:
+        the planned and materialisation events of a run over many partitions) in one transaction
+        per database file instead of one per event; all of them or, on an error, none (Dagster
+        then stores them one by one)."""
+        connections: dict[str, db.engine.Connection] = {}
+        with self._db_lock:
+            self._batch_state.connections = connections
+            try:
+                for event in events:
+                    self.store_event(event)
+                for conn in connections.values():
+                    conn.commit()
+            except BaseException:
+                for conn in connections.values():
+                    conn.rollback()
+                raise
+            finally:
+                self._batch_state.connections = None
+                for conn in connections.values():
+                    conn.close()
 
     def dispose(self) -> None:
         for engine in self._engines.values():
@@ -120,4 +160,5 @@ def ensure_dagster_home(warehouse: Path) -> Path:
     ):
         cfg.write_text(wanted)
     os.environ["DAGSTER_HOME"] = str(home)
+    os.environ.setdefault("DAGSTER_EVENT_BATCH_SIZE", str(EVENT_BATCH_SIZE))
     return home

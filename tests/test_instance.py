@@ -1,10 +1,12 @@
 """The Dagster instance cyclebench writes: pooled SQLite event log (assets/instance.py)."""
 
+import os
 import sqlite3
 from pathlib import Path
 
 import dagster as dg
 import pytest
+from dagster._check import CheckError
 
 from assets import instance as cb_instance
 
@@ -65,3 +67,65 @@ def test_an_old_cyclebench_yaml_is_updated_and_a_users_is_left_alone(
     (home / "dagster.yaml").write_text(mine)
     cb_instance.ensure_dagster_home(tmp_path / "wh")
     assert (home / "dagster.yaml").read_text() == mine
+
+
+RANGE = dg.StaticPartitionsDefinition([f"m{i:02d}" for i in range(40)])
+
+
+@dg.asset(partitions_def=RANGE, backfill_policy=dg.BackfillPolicy.single_run())
+def ranged(context: dg.AssetExecutionContext) -> dg.MaterializeResult:
+    return dg.MaterializeResult(metadata={"partitions": len(context.partition_keys)})
+
+
+def _range_run(inst: dg.DagsterInstance) -> dg.ExecuteInProcessResult:
+    keys = RANGE.get_partition_keys()
+    return dg.materialize(
+        [ranged],
+        instance=inst,
+        tags={
+            "dagster/asset_partition_range_start": keys[0],
+            "dagster/asset_partition_range_end": keys[-1],
+        },
+    )
+
+
+def test_batched_events_are_stored_in_one_transaction_each_and_all_of_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("DAGSTER_HOME", "")
+    monkeypatch.delenv("DAGSTER_HOME")
+    monkeypatch.delenv("DAGSTER_EVENT_BATCH_SIZE", raising=False)
+    home = cb_instance.ensure_dagster_home(tmp_path / "wh")
+    assert os.environ["DAGSTER_EVENT_BATCH_SIZE"] == str(cb_instance.EVENT_BATCH_SIZE)
+    monkeypatch.setenv("DAGSTER_EVENT_BATCH_SIZE", os.environ["DAGSTER_EVENT_BATCH_SIZE"])
+    batches: list[int] = []
+    with dg.DagsterInstance.from_config(str(home)) as inst:
+        storage = inst.event_log_storage
+        original = storage.store_event_batch
+
+        def counting(events):
+            batches.append(len(events))
+            return original(events)
+
+        monkeypatch.setattr(storage, "store_event_batch", counting)
+        result = _range_run(inst)
+        assert result.success
+        # the 40 planned and the 40 materialisation events came as batches ...
+        assert sum(n for n in batches if n > 1) >= 80
+        # ... and every one of them is stored, as Dagster's own storage would
+        got = inst.fetch_materializations(ranged.key, limit=1000).records
+        assert sorted(r.partition_key for r in got) == RANGE.get_partition_keys()
+        planned = inst.get_records_for_run(
+            result.run_id, of_type=dg.DagsterEventType.ASSET_MATERIALIZATION_PLANNED, limit=1000
+        ).records
+        assert sorted(r.partition_key for r in planned) == RANGE.get_partition_keys()
+        entries = [e for e in inst.all_logs(result.run_id) if e.is_dagster_event]
+    # a batch that fails part-way stores none of its events (Dagster then stores them singly)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "dagster.yaml").write_text(cb_instance.dagster_yaml(other))
+    with dg.DagsterInstance.from_config(str(other)) as inst:
+        with pytest.raises(CheckError):
+            inst.event_log_storage.store_event_batch([*entries[:10], "not an event"])
+        assert inst.all_logs(result.run_id) == []
+        assert inst.fetch_materializations(ranged.key, limit=10).records == []
