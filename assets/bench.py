@@ -137,7 +137,26 @@ def for_each_measurement(
     # kernels and Parquet codecs release the GIL for most of their time).
     workers = max(1, min(MEASUREMENT_WORKERS, len(keys)))
     try:
-        _attempt_all(context, settings, stage, keys, attempt, workers, done, set_aside, skipped)
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix=stage) as pool:
+            outcomes = pool.map(attempt, keys)
+            for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
+                if err is None:
+                    (skipped if outcome is None else done).append(key)
+                    if len(keys) > 1 and (i % 5 == 0 or i == len(keys)):
+                        context.log.info(f"{stage}: {i}/{len(keys)} measurements")
+                    continue
+                record_rejection(settings.warehouse, key, stage, err)
+                purged = purge_measurement(settings.warehouse, key)
+                context.log.error(
+                    f"{stage}: set aside {key}: {err}"
+                    + (f" (its partitions of {purged} removed)" if purged else "")
+                )
+                if len(keys) == 1:
+                    raise dg.Failure(
+                        description=f"{key} set aside at {stage}: {err}",
+                        metadata={"rule": err.rule, "file": err.path},
+                    ) from err
+                set_aside.append(key)
     finally:
         # the views read compacted copies of the summary artefacts: bring those this step wrote
         # up to date for the campaigns touched, also when a single-measurement run fails (a
@@ -161,39 +180,6 @@ def for_each_measurement(
             "skipped_upstream_missing": dg.MetadataValue.json(skipped),
         }
     )
-
-
-def _attempt_all(
-    context: dg.AssetExecutionContext,
-    settings: CyclebenchSettings,
-    stage: str,
-    keys: list[str],
-    attempt: Callable[[str], tuple[dict[str, float] | None, BenchDataError | None]],
-    workers: int,
-    done: list[str],
-    set_aside: list[str],
-    skipped: list[str],
-) -> None:
-    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix=stage) as pool:
-        outcomes = pool.map(attempt, keys)
-        for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
-            if err is None:
-                (skipped if outcome is None else done).append(key)
-                if len(keys) > 1 and (i % 5 == 0 or i == len(keys)):
-                    context.log.info(f"{stage}: {i}/{len(keys)} measurements")
-                continue
-            record_rejection(settings.warehouse, key, stage, err)
-            purged = purge_measurement(settings.warehouse, key)
-            context.log.error(
-                f"{stage}: set aside {key}: {err}"
-                + (f" (its partitions of {purged} removed)" if purged else "")
-            )
-            if len(keys) == 1:
-                raise dg.Failure(
-                    description=f"{key} set aside at {stage}: {err}",
-                    metadata={"rule": err.rule, "file": err.path},
-                ) from err
-            set_aside.append(key)
 
 
 # ------------------------------------------------------------------------------ raw_captures

@@ -48,6 +48,8 @@ import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from assets.resources import local_path
+
 COMPACTED: tuple[str, ...] = (
     "motored_tdc",
     "pressure_cycles",
@@ -325,21 +327,11 @@ def refresh_compacted(
     Call it after writing or removing any measurement file of a compacted artefact, with the
     campaigns touched, e.g. ``refresh_compacted(settings.warehouse, campaigns={"c1"})``. An
     object-store warehouse (``s3://...``) has no compact files: nothing is done."""
-    root = _local_path(warehouse_root)
+    root = local_path(warehouse_root)
     if root is None or not root.is_dir():
         return []
     with warehouse_lock(root):
         return refresh_compacted_unlocked(root, campaigns, artefacts)
-
-
-def _local_path(warehouse_root: object) -> Path | None:
-    protocol = getattr(warehouse_root, "protocol", "")
-    if protocol not in ("", "file", "local"):
-        return None
-    text = str(getattr(warehouse_root, "path", warehouse_root))
-    if "://" in text and not text.startswith("file://"):
-        return None
-    return Path(text.removeprefix("file://"))
 
 
 def view_files(root: Path, artefact: str) -> str | None:
@@ -362,7 +354,7 @@ def read_compacted(warehouse: str, artefact: str) -> pl.DataFrame | None:
     warehouse from its compact files (refreshed first): one or tens of files, not thousands."""
     from assets.io_manager import read_artefact
 
-    root = _local_path(warehouse)
+    root = local_path(warehouse)
     if artefact not in COMPACTED or root is None or not _real_dir(root / artefact):
         return read_artefact(warehouse, artefact)
     refresh_compacted(root, artefacts=(artefact,))

@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 import base64
-from pathlib import Path
 
 import dagster as dg
 import polars as pl
 from upath import UPath
 
+from assets.resources import local_path
+
 
 def save_figure(warehouse: str, name: str, png: bytes) -> dict[str, dg.MetadataValue]:
     """Write ``figures/<name>.png`` atomically and return metadata that shows it in the UI."""
     path = UPath(warehouse) / "figures" / f"{name}.png"
-    if path.protocol in ("", "file", "local"):
-        local = Path(path.path)
+    if (local := local_path(path)) is not None:
         local.parent.mkdir(parents=True, exist_ok=True)
         tmp = local.with_name(f".{local.name}.tmp")
         tmp.write_bytes(png)

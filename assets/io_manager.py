@@ -37,6 +37,7 @@ import pyarrow.parquet as pq
 from upath import UPath
 
 from assets import warehouse_views
+from assets.resources import local_path
 
 PARQUET_FILE = "data.parquet"
 _UMASK = os.umask(0)
@@ -80,8 +81,7 @@ def write_parquet_atomic(table: pa.Table, path: UPath) -> None:
         "use_dictionary": labels,
         "column_encoding": {name: "DELTA_BINARY_PACKED" for name in counters},
     }
-    if path.protocol in ("", "file", "local"):
-        target = Path(path.path)
+    if (target := local_path(path)) is not None:
         target.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
         os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; warehouse files are for everyone
@@ -129,10 +129,7 @@ class ParquetWarehouseIOManager(dg.UPathIOManager):
         write_parquet_atomic(to_arrow(obj), path)
 
     def load_from_path(self, context: dg.InputContext, path: UPath) -> pl.DataFrame:
-        if path.protocol in ("", "file", "local"):
-            return pl.read_parquet(Path(path.path))
-        with path.open("rb") as fh:
-            return pl.read_parquet(fh)
+        return read_parquet(path)
 
     def handle_output(self, context: dg.OutputContext, obj: Any) -> None:
         if obj is None:
@@ -258,8 +255,12 @@ class HandOverCache:
 HAND_OVER = HandOverCache(_default_handover_bytes())
 
 
-def _local(path: UPath) -> Path | None:
-    return Path(path.path) if path.protocol in ("", "file", "local") else None
+def read_parquet(path: UPath) -> pl.DataFrame:
+    """One Parquet file of the warehouse, local or on an object store."""
+    if (local := local_path(path)) is not None:
+        return pl.read_parquet(local)
+    with path.open("rb") as fh:
+        return pl.read_parquet(fh)
 
 
 def partition_path(warehouse: str, asset: str, partition_key: str) -> UPath:
@@ -271,7 +272,7 @@ def write_partition(warehouse: str, asset: str, partition_key: str, frame: Any) 
     table = to_arrow(frame)
     path = partition_path(warehouse, asset, partition_key)
     write_parquet_atomic(table, path)
-    if (local := _local(path)) is not None:
+    if (local := local_path(path)) is not None:
         HAND_OVER.put(local, table)
     return table.num_rows
 
@@ -279,15 +280,10 @@ def write_partition(warehouse: str, asset: str, partition_key: str, frame: Any) 
 def read_partition(warehouse: str, asset: str, partition_key: str) -> pl.DataFrame | None:
     """One partition of ``asset``, or None if it was never written (e.g. set aside upstream)."""
     path = partition_path(warehouse, asset, partition_key)
-    local = _local(path)
+    local = local_path(path)
     if local is not None and (table := HAND_OVER.get(local)) is not None:
         return pl.from_arrow(table)  # type: ignore[return-value]
-    if not path.exists():
-        return None
-    if local is not None:
-        return pl.read_parquet(local)
-    with path.open("rb") as fh:
-        return pl.read_parquet(fh)
+    return read_parquet(path) if path.exists() else None
 
 
 def read_campaign_partitions(warehouse: str, asset: str, campaign: str) -> pl.DataFrame | None:
@@ -301,10 +297,5 @@ def read_artefact(warehouse: str, asset: str) -> pl.DataFrame | None:
     if not root.exists():
         return None
     files = sorted(root.rglob(PARQUET_FILE))
-    frames = [
-        pl.read_parquet(Path(p.path))
-        if p.protocol in ("", "file", "local")
-        else pl.read_parquet(p.open("rb"))
-        for p in files
-    ]
+    frames = [read_parquet(p) for p in files]
     return pl.concat(frames, how="diagonal_relaxed") if frames else None

@@ -17,26 +17,17 @@ import os
 import re
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import duckdb
 import polars as pl
 
 from assets import compaction
-from assets.resources import REPO_ROOT
+from assets.resources import REPO_ROOT, local_path
 
 DB_FILE = "warehouse.duckdb"
 SQL_DIR = REPO_ROOT / "sql" if (REPO_ROOT / "sql").is_dir() else Path(__file__).parent / "sql"
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-
-
-def _local_root(base_path: object) -> Path | None:
-    protocol = getattr(base_path, "protocol", "")
-    if protocol not in ("", "file", "local"):
-        return None
-    return Path(getattr(base_path, "path", base_path))
 
 
 def artefact_names(root: Path) -> list[str]:
@@ -56,12 +47,6 @@ def question_files(sql_dir: Path = SQL_DIR) -> list[Path]:
 
 def sql_literal(text: str) -> str:
     return "'" + text.replace("'", "''") + "'"
-
-
-@contextmanager
-def _locked(root: Path) -> Iterator[None]:
-    with compaction.warehouse_lock(root):
-        yield
 
 
 def view_source(root: Path, name: str) -> str:
@@ -93,11 +78,11 @@ def rebuild_views(base_path: object, sql_dir: Path = SQL_DIR) -> dict[str, list[
     then rebuild the view file atomically, both under the warehouse lock. Returns
     ``{"artefacts": [...], "questions": [...], "skipped": [...]}`` (a question is skipped while
     an artefact it reads does not exist yet)."""
-    root = _local_root(base_path)
+    root = local_path(base_path)
     if root is None:
         return {"artefacts": [], "questions": [], "skipped": ["object-store warehouse: no views"]}
     report: dict[str, list[str]] = {"artefacts": [], "questions": [], "skipped": []}
-    with _locked(root):
+    with compaction.warehouse_lock(root):
         compaction.refresh_compacted_unlocked(root)
         fd, tmp_name = tempfile.mkstemp(prefix=".warehouse.", suffix=".duckdb.tmp", dir=root)
         os.close(fd)
@@ -124,7 +109,7 @@ def rebuild_views(base_path: object, sql_dir: Path = SQL_DIR) -> dict[str, list[
 
 def ensure_view(base_path: object, artefact: str) -> None:
     """Rebuild the view file only if ``artefact`` has no view yet."""
-    root = _local_root(base_path)
+    root = local_path(base_path)
     if root is None:
         return
     if artefact not in existing_views(root / DB_FILE):
