@@ -2,7 +2,8 @@
 
 A real materialisation (Dagster runs through the project's warehouse IO manager, then the DuckDB
 view rebuild; ``tests/warehouse_writer.py``) rewrites a warehouse that holds a complete version 0,
-alternating versions 1 and 0, and is killed with SIGKILL at a random moment, repeatedly. After each
+alternating versions 1 and 0 (each run starting with the version the warehouse does not hold), and
+is killed with SIGKILL at a random moment, repeatedly. After each
 kill every Parquet file must read and equal, row for row, version 0 or version 1 of its partition,
 and the DuckDB file must open read-only and answer over its views with complete partitions. Then a
 run that is not killed completes and leaves version 1 everywhere.
@@ -97,16 +98,24 @@ def test_sigkill_during_materialisation_leaves_old_or_new_and_next_run_completes
     wh = tmp_path / "wh"
     writer = Writer(wh)
     try:
+        assert writer.run(0, 1) == (0, 1)
+        # the kill delays scale with a warm run (the first one also creates the Dagster
+        # instance's databases and is several times slower than the runs that get killed)
         started = time.perf_counter()
         assert writer.run(0, 1) == (0, 1)
         one_run_s = time.perf_counter() - started
         assert check_warehouse(wh) == {0}
         rng = random.Random(7)
         seen: set[int] = set()
+        now = {0}
         for i in range(KILLS):
-            status, done = writer.run(1, 4, kill_after_s=rng.uniform(0.2, 1.8) * one_run_s)
+            # each killed run starts with the version the warehouse does not hold (all of it),
+            # so a kill before its first replacement and one after leave different versions
+            first = 1 if now == {0} else 0
+            status, done = writer.run(first, 4, kill_after_s=rng.uniform(0.2, 1.8) * one_run_s)
             assert status == -signal.SIGKILL and done < 4, f"kill {i}: the writer ended first"
-            seen |= check_warehouse(wh)
+            now = check_warehouse(wh)
+            seen |= now
         assert seen == {0, 1}, "the kills fell both before and after some files were replaced"
         # the next run completes and leaves the new version everywhere
         assert writer.run(1, 1) == (0, 1)
