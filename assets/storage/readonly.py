@@ -201,9 +201,9 @@ def restrict(con: duckdb.DuckDBPyConnection, root: Path) -> duckdb.DuckDBPyConne
 
 def check_read_only(query: str) -> None:
     """Let one ad hoc query through: only SELECT (incl. WITH, DESCRIBE, SHOW) or EXPLAIN; a COPY,
-    EXPORT, ATTACH, SET, INSTALL or any write is refused before it reaches the engine, and so is
-    a query that names the Dagster instance (``.dagster``; the connection's file restrictions
-    refuse every other way to reach it, e.g. a name built by string functions)."""
+    EXPORT, ATTACH, SET, INSTALL or any write is refused before it reaches the engine. The
+    Dagster instance is kept out by the connection's file restrictions (:func:`restrict`), not by
+    the query's text, so a query may name ``.dagster`` in a string or a comment."""
     statements = duckdb.extract_statements(query)
     if len(statements) != 1:
         raise duckdb.InvalidInputException(
@@ -214,12 +214,6 @@ def check_read_only(query: str) -> None:
         raise refused(
             "sql-read-only",
             f"{kind} statements are refused: the warehouse is queried read-only (SELECT only)",
-        )
-    if INSTANCE_DIR in query.lower():
-        raise refused(
-            "sql-dagster-instance",
-            f"the query names {INSTANCE_DIR}: the Dagster instance (event logs, run "
-            "configuration, dagster.yaml) is not readable from SQL; query the artefact views",
         )
 
 
@@ -234,7 +228,8 @@ def explain_permission_error(exc: duckdb.Error) -> str:
     message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     if "refused by rule" in message or "disabled by configuration" not in message:
         return message
-    rule = "sql-dagster-instance" if INSTANCE_DIR in message else "sql-outside-warehouse"
+    # (case-blind: on a case-insensitive file system .DAGSTER is the instance)
+    rule = "sql-dagster-instance" if INSTANCE_DIR in message.lower() else "sql-outside-warehouse"
     return f"refused by rule {rule}: {message} ({SQL_RULES[rule]})"
 
 

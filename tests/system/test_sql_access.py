@@ -144,3 +144,17 @@ def test_operations_doc_lists_the_sql_rules() -> None:
         if line.strip().startswith("| `sql-")
     }
     assert rows == readonly.SQL_RULES
+
+
+def test_a_query_may_name_the_instance_in_a_string(warehouse: Path) -> None:
+    """The instance is kept out by the connection's file restrictions, not by the query's text:
+    ``.dagster`` in a string literal or a comment is an ordinary query (refused before)."""
+    con = readonly.connect_read_only(warehouse)
+    try:
+        query = "SELECT '.dagster' AS name, count(*) AS n FROM plain -- not the .dagster folder"
+        assert readonly.query_rows(con, query)[2] == [(".dagster", 3)]
+        with pytest.raises(duckdb.Error) as err:  # reading it is still refused
+            readonly.query_rows(con, f"SELECT * FROM read_text('{warehouse}/.dagster/runs.csv')")
+        assert "sql-dagster-instance" in readonly.explain_permission_error(err.value)
+    finally:
+        con.close()
