@@ -1,14 +1,30 @@
-"""What the asset checks share: each check reports every measurement's own result beside the run's
-verdict, so a run over many measurements still says which of them broke it (the UI shows it in
-the check's metadata as ``per_measurement``)."""
+"""What the asset checks share: each per-measurement check records one evaluation per measurement
+(its partition), with that measurement's own numbers, beside the run's verdict, so a run over
+many measurements still says which of them broke it.
+
+Where it shows: the checks are partitioned like their assets (``partitions_def`` on the check,
+a Dagster preview feature), so the UI's check page colours each measurement partition passed or
+failed and a partition's page lists its own evaluation. The run's verdict (every measurement
+passed) is the check's result as before, with ``per_measurement`` = ``{"<campaign>/<measurement>":
+passed}`` in its metadata; in a run over many partitions Dagster files it under no partition.
+Measurements a check does not apply to (a fired one for a motored check, one set aside) get no
+evaluation: Dagster shows them as skipped once the run has finished."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import dagster as dg
 import numpy as np
 import polars as pl
+from dagster._core.definitions.asset_checks.asset_check_evaluation import (
+    AssetCheckEvaluationTargetMaterializationData,
+)
+from dagster._core.events import DagsterEventType
+
+MeasurementResult = tuple[str, bool, Mapping[str, Any]]
+"""(``"<campaign>/<measurement>"``, passed, that measurement's numbers for the check)."""
 
 
 def per_measurement(rows: pl.DataFrame, ok: object) -> dg.MetadataValue:
@@ -25,6 +41,84 @@ def per_measurement(rows: pl.DataFrame, ok: object) -> dg.MetadataValue:
 def per_key(results: Iterable[tuple[str, bool]]) -> dg.MetadataValue:
     """``{"<campaign>/<measurement>": passed}`` from (key, passed) pairs."""
     return dg.MetadataValue.json({k: bool(v) for k, v in results})
+
+
+def row_results(rows: pl.DataFrame, ok: object, columns: Sequence[str]) -> list[MeasurementResult]:
+    """One :data:`MeasurementResult` per row of ``rows`` (``campaign``, ``measurement`` and
+    ``columns``; one row per measurement) with its result from ``ok`` (same order)."""
+    passed = np.asarray(ok, dtype=bool)
+    return [
+        (f"{row['campaign']}/{row['measurement']}", bool(p), {c: row[c] for c in columns})
+        for row, p in zip(rows.iter_rows(named=True), passed, strict=True)
+    ]
+
+
+def _metadata_value(value: Any) -> Any:
+    """A JSON-safe metadata value: numpy scalars as Python numbers, NaN/inf as text."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return str(value)
+    return value
+
+
+def _target_materializations(
+    instance: dg.DagsterInstance, asset_key: dg.AssetKey, keys: Sequence[str]
+) -> dict[str, AssetCheckEvaluationTargetMaterializationData]:
+    """The latest materialization of each partition ``keys`` of ``asset_key`` (two queries): an
+    evaluation names the one it checked, so the UI counts it current until the partition is
+    materialised again."""
+    ids = instance.event_log_storage.get_latest_storage_id_by_partition(
+        asset_key, DagsterEventType.ASSET_MATERIALIZATION, set(keys)
+    )
+    if not ids:
+        return {}
+    records = instance.fetch_materializations(
+        dg.AssetRecordsFilter(asset_key=asset_key, storage_ids=list(ids.values())),
+        limit=len(ids),
+    ).records
+    by_id = {r.storage_id: r for r in records}
+    return {
+        key: AssetCheckEvaluationTargetMaterializationData(
+            storage_id=sid, run_id=by_id[sid].run_id, timestamp=by_id[sid].timestamp
+        )
+        for key, sid in ids.items()
+        if sid in by_id
+    }
+
+
+def record_per_measurement(
+    context: dg.AssetCheckExecutionContext,
+    results: Sequence[MeasurementResult],
+    severity: dg.AssetCheckSeverity = dg.AssetCheckSeverity.ERROR,
+) -> dict[str, Any]:
+    """Record each measurement's own evaluation of the running check (one Dagster
+    ``AssetCheckEvaluation`` per partition, its numbers as metadata) and return the metadata the
+    run's verdict carries for them: ``per_measurement``, and in a single-partition run (whose
+    verdict Dagster files under that partition itself, so no second evaluation is logged) the
+    measurement's numbers too."""
+    metadata: dict[str, Any] = {"per_measurement": per_key((k, p) for k, p, _ in results)}
+    if context.has_partition_key:
+        for key, _, numbers in results:
+            if key == context.partition_key:
+                metadata.update({k: _metadata_value(v) for k, v in numbers.items()})
+        return metadata
+    (spec,) = context.check_specs
+    targets = _target_materializations(context.instance, spec.asset_key, [k for k, _, _ in results])
+    for key, passed, numbers in results:
+        context.op_execution_context.log_event(
+            dg.AssetCheckEvaluation(
+                asset_key=spec.asset_key,
+                check_name=spec.name,
+                passed=bool(passed),
+                partition=key,
+                metadata={k: _metadata_value(v) for k, v in numbers.items()},
+                target_materialization_data=targets.get(key),
+                severity=severity,
+                blocking=spec.blocking,
+            )
+        )
+    return metadata
 
 
 def nothing_to_check(reason: str, **counts: int) -> dg.AssetCheckResult:

@@ -21,7 +21,7 @@ import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from assets.checks import nothing_to_check, per_key
+from assets.checks import nothing_to_check, record_per_measurement
 from assets.io_manager import arrow_table_schema
 from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
@@ -642,6 +642,7 @@ def partition_table(settings: CyclebenchSettings, keys: Sequence[str], asset: st
     asset="pressure_cycles",
     description="Every averaged measurement has at least the "
     "configured number of complete, unflagged cycles, and no flagged cycle in its mean.",
+    partitions_def=measurement_partitions,
 )
 def enough_valid_cycles(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -651,7 +652,11 @@ def enough_valid_cycles(
         return nothing_to_check("no averaged measurement in this run", measurements=0)
     fewest = min((int(f["n_cycles"][0]) for f in frames), default=0)
     results = [
-        (f"{f['campaign'][0]}/{f['measurement'][0]}", int(f["n_cycles"][0]) >= settings.min_cycles)
+        (
+            f"{f['campaign'][0]}/{f['measurement'][0]}",
+            int(f["n_cycles"][0]) >= settings.min_cycles,
+            {"valid_cycles": int(f["n_cycles"][0]), "min_cycles": settings.min_cycles},
+        )
         for f in frames
     ]
     return dg.AssetCheckResult(
@@ -659,7 +664,7 @@ def enough_valid_cycles(
         metadata={
             "measurements": len(frames),
             "fewest_cycles": fewest,
-            "per_measurement": per_key(results),
+            **record_per_measurement(context, results),
         },
     )
 
@@ -667,6 +672,7 @@ def enough_valid_cycles(
 @dg.asset_check(
     asset="pressure_cycles",
     description="Pegged pressure at intake BDC within 0.05 bar of the intake manifold pressure.",
+    partitions_def=measurement_partitions,
 )
 def pegged_at_manifold_pressure(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -683,13 +689,19 @@ def pegged_at_manifold_pressure(
         bdc = f.filter(pl.col("crank_deg").is_between(lo, hi))["pressure_bar"].mean()
         error = abs(float(bdc) - measurement.intake_manifold_pressure_bar)
         worst = max(worst, error)
-        results.append((key, error <= 0.05))
+        numbers = {
+            "pegged_bdc_pressure_bar": float(bdc),
+            "intake_manifold_pressure_bar": measurement.intake_manifold_pressure_bar,
+            "error_bar": error,
+            "tolerance_bar": 0.05,
+        }
+        results.append((key, error <= 0.05, numbers))
     return dg.AssetCheckResult(
         passed=worst <= 0.05,
         metadata={
             "max_error_bar": worst,
             "measurements": len(frames),
-            "per_measurement": per_key(results),
+            **record_per_measurement(context, results),
         },
     )
 
@@ -698,12 +710,13 @@ def pegged_at_manifold_pressure(
     asset="motored_tdc",
     description="A TDC reference exists for every campaign of the run ([tdc] measured_deg or "
     "index_to_tdc_deg in campaign.toml, or a processed motored recording).",
+    partitions_def=measurement_partitions,
 )
 def tdc_found(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
 ) -> dg.AssetCheckResult:
     campaigns = sorted({k.partition("/")[0] for k in context.partition_keys})
-    missing = []
+    missing, sources = [], {}
     for name in campaigns:
         try:
             campaign = read_campaign(settings.landing_path / name)
@@ -711,9 +724,20 @@ def tdc_found(
             continue  # set aside with its reason; not a TDC matter
         rows = read_campaign_partitions(settings.warehouse, "motored_tdc", name)
         given = campaign.index_to_tdc_deg is not None or campaign.measured_tdc is not None
-        if not given and (rows is None or rows.height == 0):
+        motored = rows is not None and rows.height > 0
+        sources[name] = "campaign.toml" if given else "motored recording" if motored else "none"
+        if not given and not motored:
             missing.append(name)
+    results = [  # each measurement by its campaign's reference
+        (key, sources[c] != "none", {"campaign": c, "tdc_reference": sources[c]})
+        for key in context.partition_keys
+        if (c := key.partition("/")[0]) in sources
+    ]
     return dg.AssetCheckResult(
         passed=not missing,
-        metadata={"campaigns": len(campaigns), "without_tdc": dg.MetadataValue.json(missing)},
+        metadata={
+            "campaigns": len(campaigns),
+            "without_tdc": dg.MetadataValue.json(missing),
+            **record_per_measurement(context, results),
+        },
     )

@@ -8,7 +8,7 @@ import dagster as dg
 import numpy as np
 import polars as pl
 
-from assets.checks import nothing_to_check, per_measurement
+from assets.checks import nothing_to_check, record_per_measurement, row_results
 from assets.defs.bench import (
     GROUP,
     SINGLE_RUN,
@@ -376,7 +376,9 @@ def measurement_summary(
 
 
 @dg.asset_check(
-    asset="combustion_metrics", description="Fired measurements burn in order: CA10 < CA50 < CA90."
+    asset="combustion_metrics",
+    description="Fired measurements burn in order: CA10 < CA50 < CA90.",
+    partitions_def=measurement_partitions,
 )
 def burn_order(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -392,7 +394,9 @@ def burn_order(
         metadata={
             "fired": fired.height,
             "out_of_order": dg.MetadataValue.json(bad),
-            "per_measurement": per_measurement(fired, ok),
+            **record_per_measurement(
+                context, row_results(fired, ok, ["ca10_deg", "ca50_deg", "ca90_deg"])
+            ),
         },
     )
 
@@ -401,6 +405,7 @@ def burn_order(
     asset="combustion_metrics",
     description="IMEP is consistent with the brake "
     "torque: IMEP > BMEP and FMEP = IMEP - BMEP within 0.3-3.5 bar.",
+    partitions_def=measurement_partitions,
 )
 def imep_consistent_with_torque(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -418,7 +423,9 @@ def imep_consistent_with_torque(
             "implausible": dg.MetadataValue.json(
                 fired.filter(~pl.Series(ok))["measurement"].to_list()
             ),
-            "per_measurement": per_measurement(fired, ok),
+            **record_per_measurement(
+                context, row_results(fired, ok, ["imep_net_bar", "bmep_bar", "fmep_bar"])
+            ),
         },
     )
 
@@ -428,6 +435,7 @@ def imep_consistent_with_torque(
     description="Motored recordings release no heat: the heat 'released' by the apparent "
     "analysis (rise of the cumulative after its minimum; wall loss only lowers it) within 5 % of "
     "the compression work.",
+    partitions_def=measurement_partitions,
 )
 def motored_heat_release_near_zero(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -446,15 +454,20 @@ def motored_heat_release_near_zero(
             mean["crank_deg"].to_numpy(),
             mean["pressure_bar"].to_numpy() * PA_PER_BAR,
         )
-        results.append(
-            check_motored_heat_release(row["total_hr_net_j"], row["total_gross_hr_j"], work)
-        )
+        passed = check_motored_heat_release(row["total_hr_net_j"], row["total_gross_hr_j"], work)
+        numbers = {
+            "total_hr_net_j": row["total_hr_net_j"],
+            "total_gross_hr_j": row["total_gross_hr_j"],
+            "compression_work_j": work,
+            "heat_over_compression_work": abs(row["total_hr_net_j"]) / work,
+        }
+        results.append((key, passed, numbers))
         worst = max(worst, abs(row["total_hr_net_j"]) / work)
     return dg.AssetCheckResult(
-        passed=all(results),
+        passed=all(p for _, p, _ in results),
         metadata={
             "motored": len(results),
             "max_heat_over_compression_work": worst,
-            "per_measurement": per_measurement(motored, results),
+            **record_per_measurement(context, results),
         },
     )

@@ -5,7 +5,7 @@ analyzer means, three lambdas, brake-specific g/kWh, carbon balance) and ``subst
 import dagster as dg
 import polars as pl
 
-from assets.checks import nothing_to_check, per_measurement
+from assets.checks import nothing_to_check, record_per_measurement, row_results
 from assets.defs.bench import GROUP, SINGLE_RUN, for_each_measurement, identity, partition_table
 from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
@@ -121,6 +121,7 @@ def measurement_emissions(
 @dg.asset_check(
     asset="substitution_ratio",
     description=f"Measured SR within {SR_TOLERANCE_PCT} %-points of nominal.",
+    partitions_def=measurement_partitions,
 )
 def sr_within_tolerance(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -137,7 +138,14 @@ def sr_within_tolerance(
             "outside": dg.MetadataValue.json(
                 table.filter(~pl.col("passed"))["measurement"].to_list()
             ),
-            "per_measurement": per_measurement(rows, table["passed"]),
+            **record_per_measurement(
+                context,
+                row_results(
+                    rows.with_columns(sr_error_pct=table["sr_error_pct"]),
+                    table["passed"],
+                    ["sr_pct", "sr_nominal_pct", "sr_error_pct"],
+                ),
+            ),
         },
     )
 
@@ -146,6 +154,7 @@ def sr_within_tolerance(
     asset="emissions",
     description="The three lambdas agree within the stated band, "
     "and the carbon balance closes (carbon in the fuels = carbon in CO2 + CO + HC).",
+    partitions_def=measurement_partitions,
 )
 def lambdas_and_carbon_balance(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
@@ -162,8 +171,20 @@ def lambdas_and_carbon_balance(
             "max_lambda_spread_pct": float(rows["lambda_spread_pct"].max()),
             "carbon_balance_min": float(rows["carbon_balance_ratio"].min()),
             "carbon_balance_max": float(rows["carbon_balance_ratio"].max()),
-            "per_measurement": per_measurement(
-                rows, lam["passed"].to_numpy() & carbon["passed"].to_numpy()
+            **record_per_measurement(
+                context,
+                row_results(
+                    rows.with_columns(
+                        lambdas_agree=lam["passed"], carbon_balance_closes=carbon["passed"]
+                    ),
+                    lam["passed"].to_numpy() & carbon["passed"].to_numpy(),
+                    [
+                        "lambda_spread_pct",
+                        "carbon_balance_ratio",
+                        "lambdas_agree",
+                        "carbon_balance_closes",
+                    ],
+                ),
             ),
         },
     )
