@@ -7,12 +7,16 @@ a Dagster preview feature), so the UI's check page colours each measurement part
 failed and a partition's page lists its own evaluation. The run's verdict (every measurement
 passed) is the check's result as before, with ``per_measurement`` = ``{"<campaign>/<measurement>":
 passed}`` in its metadata; in a run over many partitions Dagster files it under no partition.
-Measurements a check does not apply to (a fired one for a motored check, one set aside) get no
-evaluation: Dagster shows them as skipped once the run has finished."""
+Measurements set aside (or never written) get no evaluation: Dagster shows them as skipped once
+the run has finished. A recording of the mode a
+check does not judge (a motored one for the burn order, a fired one for the motored heat
+release) passes it with ``skipped`` saying why, as a run with nothing to check does, so the UI
+does not call a check that judged every measurement it applies to "skipped"."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import dagster as dg
@@ -22,6 +26,9 @@ from dagster._core.definitions.asset_checks.asset_check_evaluation import (
     AssetCheckEvaluationTargetMaterializationData,
 )
 from dagster._core.events import DagsterEventType
+
+from assets.storage.landing import load_measurement
+from pipelines.errors import BenchDataError
 
 MeasurementResult = tuple[str, bool, Mapping[str, Any]]
 """(``"<campaign>/<measurement>"``, passed, that measurement's numbers for the check)."""
@@ -41,6 +48,13 @@ def per_measurement(rows: pl.DataFrame, ok: object) -> dg.MetadataValue:
 def per_key(results: Iterable[tuple[str, bool]]) -> dg.MetadataValue:
     """``{"<campaign>/<measurement>": passed}`` from (key, passed) pairs."""
     return dg.MetadataValue.json({k: bool(v) for k, v in results})
+
+
+def row_keys(rows: pl.DataFrame) -> list[str]:
+    """``"<campaign>/<measurement>"`` of each row (``campaign`` and ``measurement`` columns)."""
+    if rows.height == 0:
+        return []
+    return [f"{c}/{m}" for c, m in zip(rows["campaign"], rows["measurement"], strict=True)]
 
 
 def row_results(rows: pl.DataFrame, ok: object, columns: Sequence[str]) -> list[MeasurementResult]:
@@ -87,25 +101,49 @@ def _target_materializations(
     }
 
 
+def other_modes(
+    landing: Path, keys: Iterable[str], judged: Iterable[str], mode: str
+) -> dict[str, str]:
+    """``{key: why}`` for the measurements among ``keys`` outside ``judged`` whose recording is
+    not of the ``mode`` ("fired", "motored") a check applies to: they pass it with ``skipped``
+    saying so. The others left out (set aside, nothing written) get no evaluation at all."""
+    done, out = set(judged), {}
+    for key in keys:
+        if key in done:
+            continue
+        try:
+            _, measurement = load_measurement(landing, key)
+        except (BenchDataError, OSError, ValueError):
+            continue  # set aside with its own rule: not this check's to judge
+        if measurement.mode != mode:
+            out[key] = f"a {measurement.mode} recording: the check applies to {mode} ones"
+    return out
+
+
 def record_per_measurement(
     context: dg.AssetCheckExecutionContext,
     results: Sequence[MeasurementResult],
+    skipped: Mapping[str, str] | None = None,
     severity: dg.AssetCheckSeverity = dg.AssetCheckSeverity.ERROR,
 ) -> dict[str, Any]:
     """Record each measurement's own evaluation of the running check (one Dagster
-    ``AssetCheckEvaluation`` per partition, its numbers as metadata) and return the metadata the
-    run's verdict carries for them: ``per_measurement``, and in a single-partition run (whose
-    verdict Dagster files under that partition itself, so no second evaluation is logged) the
-    measurement's numbers too."""
+    ``AssetCheckEvaluation`` per partition, its numbers as metadata; the ``skipped`` ones, which
+    the check does not apply to, passed with ``skipped`` saying why) and return the metadata the
+    run's verdict carries for them: ``per_measurement`` (the judged ones), and in a
+    single-partition run (whose verdict Dagster files under that partition itself, so no second
+    evaluation is logged) the measurement's numbers too."""
     metadata: dict[str, Any] = {"per_measurement": per_key((k, p) for k, p, _ in results)}
+    everything = [*results, *((k, True, {"skipped": why}) for k, why in (skipped or {}).items())]
     if context.has_partition_key:
-        for key, _, numbers in results:
+        for key, _, numbers in everything:
             if key == context.partition_key:
                 metadata.update({k: _metadata_value(v) for k, v in numbers.items()})
         return metadata
     (spec,) = context.check_specs
-    targets = _target_materializations(context.instance, spec.asset_key, [k for k, _, _ in results])
-    for key, passed, numbers in results:
+    targets = _target_materializations(
+        context.instance, spec.asset_key, [k for k, _, _ in everything]
+    )
+    for key, passed, numbers in everything:
         context.op_execution_context.log_event(
             dg.AssetCheckEvaluation(
                 asset_key=spec.asset_key,
@@ -121,11 +159,18 @@ def record_per_measurement(
     return metadata
 
 
-def nothing_to_check(reason: str, **counts: int) -> dg.AssetCheckResult:
+def nothing_to_check(
+    reason: str,
+    context: dg.AssetCheckExecutionContext | None = None,
+    skipped: Mapping[str, str] | None = None,
+    **counts: int,
+) -> dg.AssetCheckResult:
     """The result of a check whose run holds nothing it applies to (a run without a motored
     recording for a motored check, a run whose every measurement was set aside, ...): passed,
-    with ``skipped`` saying why, so a repeat or a fix never turns the asset red for nothing."""
-    return dg.AssetCheckResult(
-        passed=True,
-        metadata={"skipped": reason, **counts, "per_measurement": dg.MetadataValue.json({})},
-    )
+    with ``skipped`` saying why, so a repeat or a fix never turns the asset red for nothing.
+    With ``context``, the ``skipped`` measurements (of another mode) are recorded as passed with
+    their own reason, as :func:`record_per_measurement` does."""
+    metadata: dict[str, Any] = {"per_measurement": dg.MetadataValue.json({})}
+    if context is not None and skipped:
+        metadata.update(record_per_measurement(context, [], skipped))
+    return dg.AssetCheckResult(passed=True, metadata={**metadata, "skipped": reason, **counts})

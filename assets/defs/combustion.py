@@ -8,7 +8,13 @@ import dagster as dg
 import numpy as np
 import polars as pl
 
-from assets.checks import nothing_to_check, record_per_measurement, row_results
+from assets.checks import (
+    nothing_to_check,
+    other_modes,
+    record_per_measurement,
+    row_keys,
+    row_results,
+)
 from assets.defs.bench import (
     GROUP,
     SINGLE_RUN,
@@ -385,8 +391,9 @@ def burn_order(
 ) -> dg.AssetCheckResult:
     rows = partition_table(settings, context.partition_keys, "combustion_metrics")
     fired = rows.filter(pl.col("mode") == "fired") if rows.height else rows
+    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(fired), "fired")
     if not fired.height:
-        return nothing_to_check("no fired measurement in this run", fired=0)
+        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
     ok = check_burn_order(fired["ca10_deg"], fired["ca50_deg"], fired["ca90_deg"])
     bad = fired.filter(~pl.Series(ok))["measurement"].to_list()
     return dg.AssetCheckResult(
@@ -395,7 +402,7 @@ def burn_order(
             "fired": fired.height,
             "out_of_order": dg.MetadataValue.json(bad),
             **record_per_measurement(
-                context, row_results(fired, ok, ["ca10_deg", "ca50_deg", "ca90_deg"])
+                context, row_results(fired, ok, ["ca10_deg", "ca50_deg", "ca90_deg"]), skipped
             ),
         },
     )
@@ -412,8 +419,9 @@ def imep_consistent_with_torque(
 ) -> dg.AssetCheckResult:
     rows = partition_table(settings, context.partition_keys, "combustion_metrics")
     fired = rows.filter(pl.col("mode") == "fired") if rows.height else rows
+    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(fired), "fired")
     if not fired.height:
-        return nothing_to_check("no fired measurement in this run", fired=0)
+        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
     ok = check_fmep_plausible(fired["fmep_bar"])
     return dg.AssetCheckResult(
         passed=bool(ok.all()),
@@ -424,7 +432,7 @@ def imep_consistent_with_torque(
                 fired.filter(~pl.Series(ok))["measurement"].to_list()
             ),
             **record_per_measurement(
-                context, row_results(fired, ok, ["imep_net_bar", "bmep_bar", "fmep_bar"])
+                context, row_results(fired, ok, ["imep_net_bar", "bmep_bar", "fmep_bar"]), skipped
             ),
         },
     )
@@ -442,8 +450,11 @@ def motored_heat_release_near_zero(
 ) -> dg.AssetCheckResult:
     rows = partition_table(settings, context.partition_keys, "combustion_metrics")
     motored = rows.filter(pl.col("mode") == "motored") if rows.height else rows
+    skipped = other_modes(
+        settings.landing_path, context.partition_keys, row_keys(motored), "motored"
+    )
     if not motored.height:
-        return nothing_to_check("no motored recording in this run", motored=0)
+        return nothing_to_check("no motored recording in this run", context, skipped, motored=0)
     worst, results = 0.0, []
     for row in motored.iter_rows(named=True):
         key = f"{row['campaign']}/{row['measurement']}"
@@ -468,6 +479,6 @@ def motored_heat_release_near_zero(
         metadata={
             "motored": len(results),
             "max_heat_over_compression_work": worst,
-            **record_per_measurement(context, results),
+            **record_per_measurement(context, results, skipped),
         },
     )

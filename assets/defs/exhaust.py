@@ -5,7 +5,13 @@ analyzer means, three lambdas, brake-specific g/kWh, carbon balance) and ``subst
 import dagster as dg
 import polars as pl
 
-from assets.checks import nothing_to_check, record_per_measurement, row_results
+from assets.checks import (
+    nothing_to_check,
+    other_modes,
+    record_per_measurement,
+    row_keys,
+    row_results,
+)
 from assets.defs.bench import GROUP, SINGLE_RUN, for_each_measurement, identity, partition_table
 from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
@@ -127,8 +133,9 @@ def sr_within_tolerance(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
 ) -> dg.AssetCheckResult:
     rows = partition_table(settings, context.partition_keys, "substitution_ratio")
+    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(rows), "fired")
     if rows.height == 0:
-        return nothing_to_check("no fired measurement in this run", fired=0)
+        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
     table = check_sr_within_tolerance(rows)
     return dg.AssetCheckResult(
         passed=bool(table["passed"].all()),
@@ -145,6 +152,7 @@ def sr_within_tolerance(
                     table["passed"],
                     ["sr_pct", "sr_nominal_pct", "sr_error_pct"],
                 ),
+                skipped,
             ),
         },
     )
@@ -160,8 +168,9 @@ def lambdas_and_carbon_balance(
     context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
 ) -> dg.AssetCheckResult:
     rows = partition_table(settings, context.partition_keys, "emissions")
+    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(rows), "fired")
     if rows.height == 0:
-        return nothing_to_check("no fired measurement in this run", fired=0)
+        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
     lam = check_lambda_agreement(rows)
     carbon = check_carbon_balance(rows)
     return dg.AssetCheckResult(
@@ -185,6 +194,7 @@ def lambdas_and_carbon_balance(
                         "carbon_balance_closes",
                     ],
                 ),
+                skipped,
             ),
         },
     )
