@@ -27,11 +27,15 @@ READ_EVALUATIONS = """
 import json, sys, warnings
 warnings.filterwarnings("ignore")
 import dagster as dg
+from dagster._core.event_api import PartitionKeyFilter
 inst = dg.DagsterInstance.get()
 out = {}
 for asset, name in json.loads(sys.argv[1]):
     key = dg.AssetCheckKey(dg.AssetKey(asset), name)
-    record = inst.event_log_storage.get_latest_asset_check_execution_by_key([key])[key]
+    # the run's verdict: filed under no partition (each measurement has its own evaluation,
+    # tests/assets/test_check_partitions.py)
+    record = inst.event_log_storage.get_latest_asset_check_execution_by_key(
+        [key], partition_filter=PartitionKeyFilter(key=None))[key]
     evaluation = record.event.dagster_event.event_specific_data
     per = evaluation.metadata.get("per_measurement")
     out[f"{asset}.{name}"] = [evaluation.passed, per.value if per is not None else None]

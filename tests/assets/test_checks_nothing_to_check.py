@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import dagster as dg
 import pytest
 from campaigns import ProcessedCampaign
 
@@ -21,13 +22,24 @@ from assets.resources import CyclebenchSettings
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]
 
 
-def _evaluate(check, processed: ProcessedCampaign, keys: list[str]):
-    """The check's own function on the given partitions of the processed warehouse."""
+def _evaluate(check, processed: ProcessedCampaign, keys: list[str], logged: list | None = None):
+    """The check's own function on the given partitions of the processed warehouse, in a
+    stand-in for a batched run's check context (its instance the processed one, read only);
+    the per-measurement evaluations it logs are appended to ``logged``."""
     settings = CyclebenchSettings(
         warehouse=str(processed.wh), landing=str(processed.landing), min_cycles=10
     )
     fn = check.op.compute_fn.decorated_fn
-    return fn(SimpleNamespace(partition_keys=keys), settings)
+    events = [] if logged is None else logged
+    with dg.DagsterInstance.from_config(str(processed.wh / ".dagster")) as instance:
+        context = SimpleNamespace(
+            partition_keys=keys,
+            has_partition_key=False,
+            check_specs=list(check.check_specs),
+            instance=instance,
+            op_execution_context=SimpleNamespace(log_event=events.append),
+        )
+        return fn(context, settings)
 
 
 def test_checks_with_nothing_to_check_pass_and_say_so(
@@ -54,3 +66,37 @@ def test_checks_with_nothing_to_check_pass_and_say_so(
     assert judged.passed
     order = _evaluate(burn_order, processed_campaign, fired)
     assert "skipped" not in order.metadata and order.metadata["fired"].value == len(fired)
+
+
+def test_each_measurement_is_recorded_under_its_partition(
+    processed_campaign: ProcessedCampaign,
+) -> None:
+    """Per measurement one evaluation under its own partition: the judged ones with their
+    numbers and their partition's latest materialization as target, those of the other mode
+    passed with ``skipped``; a run of the other mode alone records them too."""
+    keys = [f"{processed_campaign.folder.name}/{m}" for m in processed_campaign.measurements]
+    motored = [k for k in keys if "motored" in k]
+    logged: list = []
+    result = _evaluate(burn_order, processed_campaign, keys, logged)
+    by_key = {e.partition: e for e in logged}
+    assert sorted(by_key) == sorted(keys) and len(logged) == len(keys)
+    assert {e.check_name for e in logged} == {"burn_order"}
+    for key, e in by_key.items():
+        meta = {k: v.value for k, v in e.metadata.items()}
+        if key in motored:
+            assert e.passed and "motored" in meta["skipped"]
+            continue
+        assert e.passed == (meta["ca10_deg"] < meta["ca50_deg"] < meta["ca90_deg"])
+        assert e.target_materialization_data is not None  # the UI counts it current
+    assert result.metadata["per_measurement"].value == {
+        k: by_key[k].passed for k in keys if k not in motored
+    }
+    logged.clear()
+    _evaluate(
+        motored_heat_release_near_zero,
+        processed_campaign,
+        fired := [k for k in keys if k not in motored],
+        logged,
+    )
+    assert sorted(e.partition for e in logged) == sorted(fired)
+    assert all(e.passed and "skipped" in e.metadata for e in logged)
