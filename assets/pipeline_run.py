@@ -55,7 +55,16 @@ def _execute(
     finally:
         HAND_OVER.clear()  # what one run's steps handed over is not kept for the next run
     result.timings_s[job_name] = time.perf_counter() - started
-    for evaluation in run.get_asset_check_evaluations():
+    evaluations = run.get_asset_check_evaluations()
+    # a per-measurement check evaluates each measurement (partition) of a batched run beside the
+    # run's verdict, which Dagster files under no partition: the summary counts the verdicts
+    # (one per check, as before; a single-partition run's verdict is its one evaluation)
+    verdicts = {(e.asset_key, e.check_name) for e in evaluations if e.partition is None}
+    for evaluation in evaluations:
+        if evaluation.partition is not None and (
+            (evaluation.asset_key, evaluation.check_name) in verdicts
+        ):
+            continue
         name = f"{evaluation.asset_key.to_user_string()}:{evaluation.check_name}"
         result.checks[name] = result.checks.get(name, True) and evaluation.passed
         if not evaluation.passed and evaluation.severity == dg.AssetCheckSeverity.WARN:
