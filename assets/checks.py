@@ -25,7 +25,12 @@ import polars as pl
 from dagster._core.definitions.asset_checks.asset_check_evaluation import (
     AssetCheckEvaluationTargetMaterializationData,
 )
-from dagster._core.events import DagsterEventType
+from dagster._core.events import (
+    DagsterEvent,
+    DagsterEventBatchMetadata,
+    DagsterEventType,
+    generate_event_batch_id,
+)
 
 from assets.storage.landing import load_measurement
 from pipelines.errors import BenchDataError
@@ -143,8 +148,9 @@ def record_per_measurement(
     targets = _target_materializations(
         context.instance, spec.asset_key, [k for k, _, _ in everything]
     )
-    for key, passed, numbers in everything:
-        context.op_execution_context.log_event(
+    emit_evaluations(
+        context,
+        [
             dg.AssetCheckEvaluation(
                 asset_key=spec.asset_key,
                 check_name=spec.name,
@@ -155,8 +161,38 @@ def record_per_measurement(
                 severity=severity,
                 blocking=spec.blocking,
             )
-        )
+            for key, passed, numbers in everything
+        ],
+    )
     return metadata
+
+
+def emit_evaluations(
+    context: dg.AssetCheckExecutionContext, evaluations: Sequence[dg.AssetCheckEvaluation]
+) -> None:
+    """Log ``evaluations`` as the step's events, as ``context.log_event`` does, but handed to the
+    event log as one batch (Dagster's batch metadata, as it does for the materialisations of a
+    run over many partitions): with ``DAGSTER_EVENT_BATCH_SIZE`` set (cyclebench's instance sets
+    it) they are stored in one transaction instead of one per evaluation. They come out in the
+    step's event stream before the run's verdict, as logged events do."""
+    if not evaluations:
+        return
+    op_context = context.op_execution_context
+    step_context = op_context.get_step_execution_context()
+    batch_id, last = generate_event_batch_id(), len(evaluations) - 1
+    for i, evaluation in enumerate(evaluations):
+        event = DagsterEvent.from_step(
+            event_type=DagsterEventType.ASSET_CHECK_EVALUATION,
+            step_context=step_context,
+            event_specific_data=evaluation,
+            message=f"Asset check '{evaluation.check_name}' on "
+            f"'{evaluation.asset_key.to_user_string()}' "
+            + ("passed" if evaluation.passed else "did not pass")
+            + f" for partition '{evaluation.partition}'.",
+            batch_metadata=DagsterEventBatchMetadata(batch_id, i == last),
+        )
+        # the list OpExecutionContext.log_event appends to; consumed before the next output
+        op_context._events.append(event)
 
 
 def nothing_to_check(

@@ -50,10 +50,13 @@ if sys.argv[1] == "verdict-only":
             module.record_per_measurement = verdict_only
         if hasattr(module, "other_modes"):
             module.other_modes = lambda *a, **k: {}
+from pathlib import Path
+from assets.sqlite_event_log import ensure_dagster_home
+ensure_dagster_home(Path(sys.argv[2]))  # the instance as cyclebench run sets it up (batch writes)
 from assets.definitions import defs
 from assets.partitions import MEASUREMENT_PARTITIONS_NAME, measurement_partitions
 graph = defs.resolve_asset_graph()
-keys = [k for k in graph.asset_check_keys if k.asset_key.to_user_string() in sys.argv[2:]]
+keys = [k for k in graph.asset_check_keys if k.asset_key.to_user_string() in sys.argv[3:]]
 job = dg.define_asset_job(
     "per_measurement_checks",
     selection=dg.AssetSelection.checks(*keys),
@@ -86,7 +89,7 @@ def run_worker(mode: str, warehouse: Path, landing: Path) -> dict:
         DAGSTER_HOME=str(warehouse / ".dagster"),
     )
     out = subprocess.run(
-        [sys.executable, "-c", WORKER, mode, *PER_MEASUREMENT_ASSETS],
+        [sys.executable, "-c", WORKER, mode, str(warehouse), *PER_MEASUREMENT_ASSETS],
         cwd=REPO,
         env=env,
         capture_output=True,

@@ -14,6 +14,8 @@ works on a copy (:func:`copy_processed`).
 
 from __future__ import annotations
 
+import math
+import re
 import shutil
 import tomllib
 from collections.abc import Iterable
@@ -149,3 +151,26 @@ def plant_cases(campaign_folder: Path, good: str, cases: Iterable[Any]) -> None:
         else:
             shutil.copytree(campaign_folder / good, campaign_folder / case.name)
             case.make(campaign_folder / case.name)
+
+
+def displacement_m3(campaign_folder: Path) -> float:
+    """V_d = cylinders x pi/4 bore^2 x stroke, from the campaign.toml the synthetic bench wrote."""
+    engine = tomllib.loads((campaign_folder / "campaign.toml").read_text())["engine"]
+    bore_m, stroke_m = engine["bore_mm"] * 1e-3, engine["stroke_mm"] * 1e-3
+    return engine["cylinders"] * math.pi / 4 * bore_m**2 * stroke_m
+
+
+def plant_fmep(campaign_folder: Path, measurement: str, fmep_bar: float) -> float:
+    """Rewrite ``torque_nm`` of ``measurement`` so that the synthetic truth's IMEP_net minus the
+    BMEP of the new torque is ``fmep_bar``; BMEP = 4 pi T / V_d (four-stroke, Heywood Eq. 2.20).
+    Returns the torque written (N m, 2 decimals)."""
+    truth = tomllib.loads((campaign_folder / "truth.toml").read_text())
+    imep_bar = truth["measurements"][measurement]["imep_net_bar"]
+    torque_nm = round(
+        (imep_bar - fmep_bar) * 1e5 * displacement_m3(campaign_folder) / (4 * math.pi), 2
+    )
+    path = campaign_folder / measurement / "measurement.toml"
+    text, n = re.subn(r"(?m)^torque_nm = .*$", f"torque_nm = {torque_nm}", path.read_text())
+    assert n == 1, path
+    path.write_text(text)
+    return torque_nm

@@ -16,11 +16,9 @@ import re
 import shutil
 import subprocess
 import sys
-import tomllib
-from pathlib import Path
 
 import pytest
-from campaigns import Campaign
+from campaigns import Campaign, displacement_m3, plant_fmep
 from pipeline_cli import cli
 
 pytestmark = pytest.mark.slow
@@ -69,36 +67,13 @@ print(json.dumps(out))
 """
 
 
-def _displacement_m3(folder: Path) -> float:
-    """V_d = cylinders x pi/4 bore^2 x stroke, from the campaign.toml the synthetic bench wrote."""
-    engine = tomllib.loads((folder / "campaign.toml").read_text())["engine"]
-    bore_m, stroke_m = engine["bore_mm"] * 1e-3, engine["stroke_mm"] * 1e-3
-    return engine["cylinders"] * math.pi / 4 * bore_m**2 * stroke_m
-
-
-def _set_torque_for_fmep(folder: Path, measurement: str, fmep_bar: float) -> float:
-    """Rewrite ``torque_nm`` of ``measurement`` so that the synthetic truth's IMEP_net minus the
-    BMEP of the new torque is ``fmep_bar``; BMEP = 4 pi T / V_d (four-stroke, Heywood Eq. 2.20)
-    with V_d from the campaign's bore, stroke and cylinders. Returns the torque written."""
-    vd_m3 = _displacement_m3(folder)
-    imep_bar = tomllib.loads((folder / "truth.toml").read_text())["measurements"][measurement][
-        "imep_net_bar"
-    ]
-    torque_nm = round((imep_bar - fmep_bar) * 1e5 * vd_m3 / (4 * math.pi), 2)
-    path = folder / measurement / "measurement.toml"
-    text, n = re.subn(r"(?m)^torque_nm = .*$", f"torque_nm = {torque_nm}", path.read_text())
-    assert n == 1
-    path.write_text(text)
-    return torque_nm
-
-
 @pytest.fixture(scope="module")
 def batched(tmp_path_factory: pytest.TempPathFactory, small_campaign: Campaign) -> dict:
     root = tmp_path_factory.mktemp("check_partitions")
     landing = root / "landing"
     shutil.copytree(small_campaign.landing, landing)
     folder = landing / small_campaign.folder.name
-    torque_nm = _set_torque_for_fmep(folder, BAD, FMEP_TARGET_BAR)
+    torque_nm = plant_fmep(folder, BAD, FMEP_TARGET_BAR)
     wh = root / "wh"
     run = cli("run", "--warehouse", str(wh), "--landing", str(landing), cwd=root, min_cycles=14)
     assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-4000:]
@@ -128,7 +103,7 @@ def test_the_failing_measurement_is_the_one_that_failed(batched: dict) -> None:
     assert len({v["run"] for v in latest.values()}) == 1
     # the failing measurement's own numbers: FMEP = IMEP - BMEP near the planted value, BMEP that
     # of the torque written (4 pi T / V_d by hand), below the check's 0.3 bar floor
-    vd_m3 = _displacement_m3(batched["folder"])
+    vd_m3 = displacement_m3(batched["folder"])
     meta = latest[bad]["meta"]
     assert latest[bad]["passed"] is False and latest[bad]["partition"] == bad
     assert meta["bmep_bar"] == pytest.approx(4 * math.pi * batched["torque_nm"] / vd_m3 / 1e5)

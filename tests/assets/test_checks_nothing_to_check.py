@@ -10,6 +10,7 @@ import dagster as dg
 import pytest
 from campaigns import ProcessedCampaign
 
+import assets.checks as checks
 from assets.defs.bench import enough_valid_cycles
 from assets.defs.combustion import (
     burn_order,
@@ -31,13 +32,16 @@ def _evaluate(check, processed: ProcessedCampaign, keys: list[str], logged: list
     )
     fn = check.op.compute_fn.decorated_fn
     events = [] if logged is None else logged
-    with dg.DagsterInstance.from_config(str(processed.wh / ".dagster")) as instance:
+    with (
+        dg.DagsterInstance.from_config(str(processed.wh / ".dagster")) as instance,
+        pytest.MonkeyPatch.context() as patch,
+    ):
+        patch.setattr(checks, "emit_evaluations", lambda _context, evs: events.extend(evs))
         context = SimpleNamespace(
             partition_keys=keys,
             has_partition_key=False,
             check_specs=list(check.check_specs),
             instance=instance,
-            op_execution_context=SimpleNamespace(log_event=events.append),
         )
         return fn(context, settings)
 

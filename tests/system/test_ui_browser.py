@@ -1,7 +1,10 @@
 """The Dagster UI in a real headless browser: Debian's chromium driven by its chromedriver over the
 W3C WebDriver protocol (plain HTTP, no client library), against ``cyclebench ui`` started as in
 tests/system/test_ui_server.py. Opens the bench group's asset graph page, waits until the artefacts are
-drawn, and saves a screenshot into the test's output folder.
+drawn, and saves a screenshot into the test's output folder. Then, after a batched ``bench_job``
+run launched over GraphQL (one run over every measurement, one of them with an implausible torque),
+opens a check's partitions and the failing measurement's own evaluation
+(docs/images/ui_check_partitions.png).
 
 Skipped only when chromium or chromedriver is not installed (``.ci/run`` installs them)."""
 
@@ -14,16 +17,25 @@ import socket
 import subprocess
 import time
 import urllib.request
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from campaigns import Campaign
-from test_ui_server import start_ui, stop_process_group
+from campaigns import Campaign, plant_fmep
+from test_ui_server import LAUNCH, RUN_STATUS, graphql, start_ui, stop_process_group
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ui_browser")]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")
 BENCH_ARTEFACTS = ("raw_captures", "motored_tdc", "pressure_cycles", "heat_release", "emissions")
+DOCS_IMAGES = Path(__file__).resolve().parents[2] / "docs" / "images"
+NEEDS_CHROMIUM = pytest.mark.skipif(
+    CHROMIUM is None or CHROMEDRIVER is None,
+    reason="Debian's chromium and chromium-driver are not installed (apt-get install chromium "
+    "chromium-driver; .ci/run does it)",
+)
 
 
 def _free_port() -> int:
@@ -123,4 +135,173 @@ def test_asset_graph_page_shows_the_artefacts(tmp_path: Path, small_campaign: Ca
             driver.wait(timeout=10)
         except subprocess.TimeoutExpired:
             driver.kill()
+        stop_process_group(proc)
+
+
+@contextmanager
+def browser() -> Iterator[tuple[str, str]]:
+    """A headless chromium session: (webdriver base URL, session id)."""
+    port = _free_port()
+    driver = subprocess.Popen(
+        [CHROMEDRIVER, f"--port={port}", "--allowed-ips=127.0.0.1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    base, session = f"http://127.0.0.1:{port}", None
+    try:
+        for _ in range(100):
+            try:
+                if _wd(base, "GET", "/status", timeout=2)["value"]["ready"]:
+                    break
+            except OSError:
+                time.sleep(0.1)
+        options = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"]
+        caps = {
+            "capabilities": {
+                "alwaysMatch": {
+                    "browserName": "chrome",
+                    "goog:chromeOptions": {
+                        "binary": CHROMIUM,
+                        "args": [*options, "--window-size=1600,1000"],
+                    },
+                }
+            }
+        }
+        session = _wd(base, "POST", "/session", caps)["value"]["sessionId"]
+        yield base, session
+    finally:
+        if session is not None:
+            try:
+                _wd(base, "DELETE", f"/session/{session}", timeout=20)
+            except OSError:
+                pass
+        driver.terminate()
+        try:
+            driver.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            driver.kill()
+
+
+def _js(base: str, session: str, script: str):
+    return _wd(base, "POST", f"/session/{session}/execute/sync", {"script": script, "args": []})[
+        "value"
+    ]
+
+
+def _click_last(base: str, session: str, text: str, selector: str) -> bool:
+    """Click the last element matching ``selector`` whose own text is ``text``."""
+    script = (
+        f"let last = null; for (const e of document.querySelectorAll({json.dumps(selector)})) "
+        f"{{ if (e.children.length === 0 && e.innerText && e.innerText.trim() === "
+        f"{json.dumps(text)}) {{ last = e; }} }} if (last) {{ last.click(); return true; }} "
+        "return false;"
+    )
+    return bool(_js(base, session, script))
+
+
+def _wait_for(base: str, session: str, wanted: list[str], seconds: float = 120) -> str:
+    deadline, text = time.monotonic() + seconds, ""
+    while time.monotonic() < deadline:
+        text = _js(base, session, "return document.body ? document.body.innerText : ''")
+        if all(w in text for w in wanted):
+            break
+        time.sleep(1)
+    return text
+
+
+PARTITION_STATUSES = """
+query($path: [String!]!, $name: String!) { assetNodeOrError(assetKey: {path: $path}) {
+  ... on AssetNode { assetCheckOrError(checkName: $name) { ... on AssetCheck {
+    partitionStatuses { ... on AssetCheckDefaultPartitionStatuses {
+      succeededPartitions failedPartitions skippedPartitions executionFailedPartitions } } } } } } }
+"""
+PARTITION_EXECUTION = """
+query($path: [String!]!, $name: String!, $partition: String) {
+  assetCheckExecutions(assetKey: {path: $path}, checkName: $name, limit: 1, partition: $partition) {
+    runId status partition evaluation { metadataEntries { label ... on FloatMetadataEntry {
+      floatValue } } } } }
+"""
+
+
+@NEEDS_CHROMIUM
+def test_check_partitions_show_the_failing_measurement(
+    tmp_path: Path, small_campaign: Campaign
+) -> None:
+    """A batched run over the three measurements, one planted with FMEP 0.05 bar (below
+    ``imep_consistent_with_torque``'s 0.3 bar floor, above the gate's -0.2): the UI server's
+    GraphQL gives that measurement failed and the others passed, and the check's Partitions tab
+    shows it red with its own IMEP, BMEP and FMEP (screenshot in docs/images)."""
+    landing = tmp_path / "landing"
+    shutil.copytree(small_campaign.landing, landing)
+    folder = landing / small_campaign.folder.name
+    plant_fmep(folder, "p5_DF70", 0.05)
+    campaign = replace(small_campaign, root=tmp_path, landing=landing, folder=folder)
+    proc, url, info = start_ui(tmp_path / "ui", campaign)
+    try:
+        keys = info["keys"]
+        bad = f"{folder.name}/p5_DF70"
+        params = {
+            "selector": {
+                "repositoryLocationName": info["location"],
+                "repositoryName": info["repository"],
+                "jobName": "bench_job",
+            },
+            "runConfigData": {},
+            "executionMetadata": {
+                "tags": [
+                    {"key": "dagster/asset_partition_range_start", "value": keys[0]},
+                    {"key": "dagster/asset_partition_range_end", "value": keys[-1]},
+                ]
+            },
+        }
+        launched = graphql(url, LAUNCH, {"params": params})["launchRun"]
+        assert launched["__typename"] == "LaunchRunSuccess", launched
+        run_id = launched["run"]["runId"]
+        deadline, status = time.monotonic() + 600, None
+        while time.monotonic() < deadline:
+            status = graphql(url, RUN_STATUS, {"id": run_id})["runOrError"]["status"]
+            if status in ("SUCCESS", "FAILURE", "CANCELED"):
+                break
+            time.sleep(2)
+        assert status == "SUCCESS", info["log"].read_text()[-4000:]
+        check = {"path": ["combustion_metrics"], "name": "imep_consistent_with_torque"}
+        statuses = graphql(url, PARTITION_STATUSES, check)["assetNodeOrError"]["assetCheckOrError"][
+            "partitionStatuses"
+        ]
+        assert statuses["failedPartitions"] == [bad]
+        assert sorted(statuses["succeededPartitions"]) == sorted(set(keys) - {bad})
+        (execution,) = graphql(url, PARTITION_EXECUTION, {**check, "partition": bad})[
+            "assetCheckExecutions"
+        ]
+        assert execution["runId"] == run_id and execution["status"] == "FAILED"
+        meta = {e["label"]: e.get("floatValue") for e in execution["evaluation"]["metadataEntries"]}
+        assert -0.2 < meta["fmep_bar"] < 0.3
+        assert meta["fmep_bar"] == pytest.approx(meta["imep_net_bar"] - meta["bmep_bar"])
+
+        with browser() as (base, session):
+            page = (
+                f"{url}/assets/combustion_metrics?view=checks"
+                "&checkDetail=imep_consistent_with_torque"
+            )
+            _wd(base, "POST", f"/session/{session}/url", {"url": page}, timeout=120)
+            _wait_for(base, session, ["imep_consistent_with_torque", "Partitions"])
+            skip = "for (const b of document.querySelectorAll('button')) { if (b.innerText.trim() === 'Skip') { b.click(); return true; } } return false;"
+            if _js(base, session, skip):
+                time.sleep(1.5)
+            # the check's own Partitions tab (the asset has one too: the last is the check's)
+            assert _click_last(base, session, "Partitions", "button, a, [role=tab], span, div")
+            text = _wait_for(base, session, ["Failed (1)", "Passed (2)"])
+            assert "Failed (1)" in text and "Passed (2)" in text, text[:3000]
+            assert _click_last(base, session, bad, "div, span, a")
+            text = _wait_for(base, session, ["fmep_bar", "bmep_bar", "imep_net_bar"])
+            for label in ("fmep_bar", "bmep_bar", "imep_net_bar", "Failed"):
+                assert label in text, (label, text[:3000])
+            time.sleep(1)
+            png = base64.b64decode(_wd(base, "GET", f"/session/{session}/screenshot")["value"])
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+        (tmp_path / "ui_check_partitions.png").write_bytes(png)
+        if DOCS_IMAGES.is_dir():
+            (DOCS_IMAGES / "ui_check_partitions.png").write_bytes(png)
+    finally:
         stop_process_group(proc)
