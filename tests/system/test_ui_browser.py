@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
 import socket
 import subprocess
@@ -30,7 +31,6 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ui_browser")]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")
 BENCH_ARTEFACTS = ("raw_captures", "motored_tdc", "pressure_cycles", "heat_release", "emissions")
-DOCS_IMAGES = Path(__file__).resolve().parents[2] / "docs" / "images"
 NEEDS_CHROMIUM = pytest.mark.skipif(
     CHROMIUM is None or CHROMEDRIVER is None,
     reason="Debian's chromium and chromium-driver are not installed (apt-get install chromium "
@@ -301,7 +301,10 @@ def test_check_partitions_show_the_failing_measurement(
             png = base64.b64decode(_wd(base, "GET", f"/session/{session}/screenshot")["value"])
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
         (tmp_path / "ui_check_partitions.png").write_bytes(png)
-        if DOCS_IMAGES.is_dir():
-            (DOCS_IMAGES / "ui_check_partitions.png").write_bytes(png)
+        # CYCLEBENCH_SAVE_SCREENSHOT=docs/images/ui_partition_page.png (as for
+        # tests/system/test_ui_automation.py) saves it beside, as docs/images/ui_check_partitions.png
+        if os.environ.get("CYCLEBENCH_SAVE_SCREENSHOT"):
+            target = Path(os.environ["CYCLEBENCH_SAVE_SCREENSHOT"])
+            target.with_name("ui_check_partitions.png").write_bytes(png)
     finally:
         stop_process_group(proc)
