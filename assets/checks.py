@@ -8,10 +8,10 @@ failed and a partition's page lists its own evaluation. The run's verdict (every
 passed) is the check's result as before, with ``per_measurement`` = ``{"<campaign>/<measurement>":
 passed}`` in its metadata; in a run over many partitions Dagster files it under no partition.
 Measurements set aside (or never written) get no evaluation: Dagster shows them as skipped once
-the run has finished. A recording of the mode a
-check does not judge (a motored one for the burn order, a fired one for the motored heat
-release) passes it with ``skipped`` saying why, as a run with nothing to check does, so the UI
-does not call a check that judged every measurement it applies to "skipped"."""
+the run has finished. A recording of the mode a check does not judge (a motored one for the burn
+order, a fired one for the motored heat release) passes it with ``skipped`` saying why, as a run
+with nothing to check does, so the UI does not call a check that judged every measurement it
+applies to "skipped" (it calls a check skipped when any of its partitions is)."""
 
 from __future__ import annotations
 
