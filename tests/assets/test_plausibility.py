@@ -252,7 +252,7 @@ def test_good_measurements_keep_their_rows_and_nothing_implausible_is_stored(bat
 
 
 def test_combustion_checks_report_each_measurement() -> None:
-    from assets.defs.combustion import per_measurement
+    from assets.checks import per_measurement
 
     rows = pl.DataFrame({"campaign": ["c", "c"], "measurement": ["p1_DF100", "p1_DF80"]})
     assert per_measurement(rows, np.array([True, False])).data == {
