@@ -3,6 +3,7 @@ net HRR, Eq. 17, and cumulative heat of the averaged cycle), ``combustion_metric
 measurement) and ``combustion_metrics_per_cycle`` (every valid cycle)."""
 
 import base64
+import dataclasses
 
 import dagster as dg
 import numpy as np
@@ -22,7 +23,12 @@ from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
 from assets.storage.landing import load_measurement
 from pipelines.bench.contract import Campaign, Measurement
-from pipelines.bench.plausibility import check_fmep_bar, check_heat_release_j
+from pipelines.bench.plausibility import (
+    check_fmep_bar,
+    check_heat_release_j,
+    check_ivc_temperature_k,
+)
+from pipelines.bench.rules import fail
 from pipelines.combustion import (
     CombustionAnalysis,
     analyse_cycles,
@@ -33,7 +39,11 @@ from pipelines.combustion import (
     fmep_bar,
     fuel_energy_closure,
 )
-from pipelines.combustion.gas_properties import ChargeProperties, measurement_charge
+from pipelines.combustion.gas_properties import (
+    DEFAULT_RESIDUAL_FRACTION,
+    ChargeProperties,
+    measurement_charge,
+)
 from pipelines.combustion.heat_release import (
     HeatReleaseConfig,
     fuel_burn_heat_release,
@@ -43,6 +53,12 @@ from pipelines.combustion.indicating import IndicatingMetrics, indicating_metric
 from pipelines.combustion.injection import MIN_SWING, InjectionConfig
 from pipelines.combustion.metrics import BURN_ANGLE_COLUMNS
 from pipelines.combustion.thermodynamics import compression_work_j
+from pipelines.combustion.trapped_mass import (
+    SOURCE_AIR_FLOW,
+    TrappedCharge,
+    burned_gas_fraction,
+    measurement_trapped_charge,
+)
 from pipelines.combustion.uncertainty import (
     mean_cycle_uncertainty_columns,
     tdc_standard_uncertainty_deg,
@@ -85,27 +101,114 @@ class HeatReleaseSettings(dg.Config):
         )
 
 
+def _first(frame: pl.DataFrame | None, col: str) -> float | None:
+    return float(frame[col][0]) if frame is not None and col in frame.columns else None
+
+
+EGR_PCT_MAX = 80.0
+"""Largest EGR rate accepted [% of the intake mixture]: above it no diesel burns (Heywood ch. 4:
+light-duty diesels run at most some 50-60 % EGR in low-temperature combustion)."""
+
+
+def _egr_pct(em: pl.DataFrame | None, measurement: Measurement) -> float:
+    """The logged EGR rate (emissions ``egr_pct``, steady-window mean), 0 when not logged;
+    ``invalid-value`` above :data:`EGR_PCT_MAX` (the reader refuses negative values)."""
+    egr = _first(em, "egr_pct")
+    if egr is None or not np.isfinite(egr):
+        return 0.0
+    if egr > EGR_PCT_MAX:
+        raise fail(
+            measurement.emissions_file or measurement.path,
+            "invalid-value",
+            f"mean egr_pct {egr:.4g} % is above {EGR_PCT_MAX:g} % of the intake mixture: "
+            "log the EGR rate in percent (not a fraction of 1 x 100 twice, not ppm)",
+        )
+    return egr
+
+
 def _charge(
     settings: CyclebenchSettings, key: str, campaign: Campaign, measurement: Measurement
 ) -> tuple[ChargeProperties, str]:
     """The measurement's charge (pipelines.combustion.gas_properties.measurement_charge): lambda
     from the exhaust stage's ``lambda_flow`` (air flow logged) or Brettschneider lambda, the
-    blend of the measured fuel flows; defaults for motored rows and without exhaust data."""
+    blend of the measured fuel flows; the burned gas of the unburned charge the residual
+    (``DEFAULT_RESIDUAL_FRACTION``) plus the logged EGR (``egr_pct``); defaults for motored rows
+    and without exhaust data."""
     em = read_partition(settings.warehouse, "emissions", key)
     sr = read_partition(settings.warehouse, "substitution_ratio", key)
     fuel = campaign.fuels.get(measurement.fuel) if measurement.fuel else None
-
-    def first(frame: pl.DataFrame | None, col: str) -> float | None:
-        return float(frame[col][0]) if frame is not None and col in frame.columns else None
-
     return measurement_charge(
-        lambda_flow=first(em, "lambda_flow"),
-        exhaust_lambda=first(em, "lambda_brettschneider"),
-        diesel_g_per_s=first(sr, "diesel_g_per_s"),
-        gas_g_per_s=first(sr, "gas_g_per_s"),
+        lambda_flow=_first(em, "lambda_flow"),
+        exhaust_lambda=_first(em, "lambda_brettschneider"),
+        diesel_g_per_s=_first(sr, "diesel_g_per_s"),
+        gas_g_per_s=_first(sr, "gas_g_per_s"),
         gas=fuel.gas if fuel is not None else None,
         gas_composition=fuel.gas_composition if fuel is not None else None,
+        residual_fraction=burned_gas_fraction(DEFAULT_RESIDUAL_FRACTION, _egr_pct(em, measurement)),
     )
+
+
+def _trapped(
+    settings: CyclebenchSettings,
+    key: str,
+    campaign: Campaign,
+    measurement: Measurement,
+    crank: np.ndarray,
+    p_pa: np.ndarray,
+    charge: ChargeProperties,
+    cfg: HeatReleaseConfig,
+) -> TrappedCharge:
+    """The trapped mass and T_ivc (pipelines.combustion.trapped_mass.measurement_trapped_charge):
+    from the logged air flow (emissions ``exhaust_flow_method`` = "air-flow"), the measured gas
+    flow (premixed, trapped with the air) and the logged EGR when there is one, refused
+    (``implausible-ivc-temperature``) when its T_ivc is outside the band; else the intake
+    temperature as T_ivc."""
+    em = read_partition(settings.warehouse, "emissions", key)
+    sr = read_partition(settings.warehouse, "substitution_ratio", key)
+    logged = (
+        em is not None
+        and "exhaust_flow_method" in em.columns
+        and em["exhaust_flow_method"][0] == "air-flow"
+    )
+    air = _first(em, "air_g_per_s_used") if logged else None
+    gas = _first(sr, "gas_g_per_s") if measurement.mode == "fired" else None
+    egr = _egr_pct(em, measurement)
+    trapped = measurement_trapped_charge(
+        crank,
+        p_pa,
+        campaign.geometry,
+        speed_rpm=measurement.speed_rpm,
+        cylinders=campaign.cylinders,
+        intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
+        gas_constant_j_per_kgk=charge.unburned.gas_constant_j_per_kgk,
+        residual_fraction=DEFAULT_RESIDUAL_FRACTION,
+        ivc_deg=cfg.ivc_deg,
+        configured_t_ivc_k=cfg.ivc_temperature_k,
+        air_g_per_s=air,
+        premixed_fuel_g_per_s=gas if gas is not None and np.isfinite(gas) else 0.0,
+        egr_pct=egr,
+    )
+    if trapped.source == SOURCE_AIR_FLOW:
+        check_ivc_temperature_k(
+            measurement.emissions_file or measurement.path,
+            trapped.t_ivc_k,
+            air_g_per_s=float(air or np.nan),
+            trapped_mass_mg=trapped.trapped_mass_kg * 1e6,
+            egr_pct=egr,
+        )
+    return trapped
+
+
+def _trapped_columns(trapped: TrappedCharge, charge: ChargeProperties) -> dict[str, float | str]:
+    """The combustion_metrics columns of the trapped charge."""
+    return {
+        "trapped_mass_mg": trapped.trapped_mass_kg * 1e6,
+        "t_ivc_k": trapped.t_ivc_k,
+        "trapped_mass_source": trapped.source,
+        "trapped_air_mg": trapped.air_mass_kg * 1e6,
+        "trapped_premixed_fuel_mg": trapped.premixed_fuel_mass_kg * 1e6,
+        "burned_gas_fraction_analysis": charge.residual_fraction,
+    }
 
 
 @dg.asset(
@@ -131,14 +234,15 @@ def heat_release_curves(
         if mean is None:
             return None
         campaign, measurement = load_measurement(settings.landing_path, key)
+        crank, p_pa = mean["crank_deg"].to_numpy(), mean["pressure_bar"].to_numpy() * PA_PER_BAR
+        charge, _ = _charge(settings, key, campaign, measurement)
+        trapped = _trapped(settings, key, campaign, measurement, crank, p_pa, charge, cfg)
         kw = {
             "speed_rpm": measurement.speed_rpm,
             "intake_temperature_k": measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
-            "config": cfg,
+            "config": dataclasses.replace(cfg, ivc_temperature_k=trapped.t_ivc_k),
         }
-        crank, p_pa = mean["crank_deg"].to_numpy(), mean["pressure_bar"].to_numpy() * PA_PER_BAR
         hr = heat_release(crank, p_pa, campaign.geometry, **kw)  # type: ignore[arg-type]
-        charge, _ = _charge(settings, key, campaign, measurement)
         fb = fuel_burn_heat_release(crank, p_pa, campaign.geometry, charge=charge, **kw)  # type: ignore[arg-type]
         frame = pl.DataFrame(
             {
@@ -204,13 +308,15 @@ def combustion_metrics(
             valid["pressure_bar"].to_numpy().astype(np.float64).reshape(-1, n_points) * PA_PER_BAR
         )
         charge, lambda_source = _charge(settings, key, campaign, measurement)
+        trapped = _trapped(settings, key, campaign, measurement, crank, p_pa, charge, cfg)
+        cfg_m = dataclasses.replace(cfg, ivc_temperature_k=trapped.t_ivc_k)
         analysis = analyse_cycles(
             crank,
             p_pa,
             campaign.geometry,
             speed_rpm=measurement.speed_rpm,
             intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
-            config=cfg,
+            config=cfg_m,
             charge=charge,
         )
         per_cycle = analysis.per_cycle
@@ -231,7 +337,7 @@ def combustion_metrics(
                     campaign.geometry,
                     speed_rpm=measurement.speed_rpm,
                     intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
-                    config=cfg,
+                    config=cfg_m,
                     per_cycle={
                         c: analysis.per_cycle[c].to_numpy() for c in analysis.per_cycle.columns
                     },
@@ -252,6 +358,7 @@ def combustion_metrics(
         row["fmep_bar"] = float(fmep_bar(row["imep_net_bar"], measurement.torque_nm, total_vd))
         row["lambda_analysis"] = charge.air_ratio
         row["lambda_analysis_source"] = lambda_source  # type: ignore[assignment]
+        row.update(_trapped_columns(trapped, charge))  # type: ignore[arg-type]
         if measurement.mode == "motored":
             # nothing burns: no burn angles, and FMEP = IMEP - BMEP is not a friction figure
             for col in BURN_ANGLE_COLUMNS:
@@ -288,7 +395,7 @@ def combustion_metrics(
                 gas_composition=fuel.gas_composition,
             )
             row.update(closure)
-        extra = _indicating(crank, p_pa, valid, analysis, campaign, measurement, cfg)
+        extra = _indicating(crank, p_pa, valid, analysis, campaign, measurement, cfg_m)
         row.update(extra.summary)
         per_cycle = per_cycle.with_columns(pl.Series(k, v) for k, v in extra.per_cycle.items())
         write_partition(settings.warehouse, "combustion_metrics", key, pl.DataFrame([row]))
@@ -330,7 +437,10 @@ def _indicating(
         analysis.mean_cycle,
         campaign.geometry,
         speed_rpm=measurement.speed_rpm,
-        intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
+        # the peak gas temperature (ringing) from the analysis's T_ivc
+        intake_temperature_k=cfg.ivc_temperature_k
+        if cfg.ivc_temperature_k is not None
+        else measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
         fired=measurement.mode == "fired",
         injection_signal=injection,
         injection_config=InjectionConfig(

@@ -53,6 +53,7 @@ MAPPABLE_CHANNELS: tuple[str, ...] = (
     "hc_ppm",
     "air_g_per_s",
     "intake_h2o_mol_per_mol",
+    "egr_pct",
     "diesel_g",
     "gas_g",
 )
@@ -73,6 +74,7 @@ CHANNEL_UNITS: dict[str, frozenset[str]] = {
     "co2_pct": _PCT,
     "o2_pct": _PCT,
     "air_g_per_s": frozenset({"g/s", "g s-1", "g·s-1"}),
+    "egr_pct": _PCT,
     "diesel_g": frozenset({"g"}),
     "gas_g": frozenset({"g"}),
 }

@@ -20,7 +20,9 @@ Where each gate is called (always before the row it judges is written; a refusal
 - :func:`check_encoder_speed_rpm` and :func:`check_pegged_cycle` - ``pipelines.bench.crank_angle``
   (the mean cycle, before ``pressure_cycles``);
 - :func:`check_fmep_bar` and :func:`check_heat_release_j` - the ``combustion_metrics`` step
-  (IMEP and heat release are first known there; earlier rows of a refused measurement are purged).
+  (IMEP and heat release are first known there; earlier rows of a refused measurement are purged);
+- :func:`check_ivc_temperature_k` - the ``combustion_metrics`` step (the trapped mass from the
+  logged air flow, :mod:`pipelines.combustion.trapped_mass`).
 
 Source for the engine ranges: Heywood, *Internal Combustion Engine Fundamentals* (McGraw-Hill),
 the chapters on engine design and operating parameters (sizes, speeds, con-rod ratio, BMEP), on
@@ -426,4 +428,35 @@ def check_motored_capture(
             "before it, outside "
             f"[0, {MOTORED_EXPANSION_RATIO_MAX:g}] for a motored cycle: heat was released (a fired "
             'capture labelled motored? set mode = "fired" with its fuel)',
+        )
+
+
+def check_ivc_temperature_k(
+    path: str | Path,
+    t_ivc_k: float,
+    *,
+    air_g_per_s: float,
+    trapped_mass_mg: float,
+    egr_pct: float,
+    band_k: tuple[float, float] | None = None,
+) -> None:
+    """``implausible-ivc-temperature``: the IVC temperature of the trapped mass from the logged
+    air flow (:func:`pipelines.combustion.trapped_mass.trapped_charge_from_air_flow`) within
+    :data:`pipelines.combustion.trapped_mass.IVC_TEMPERATURE_BAND_K` (280-450 K; the reasoning
+    is that module's). Outside it the air flow cannot be the engine's (under- or over-reading
+    meter, wrong unit), EGR is recirculated but not logged (``egr_pct``), or the speed or the
+    number of cylinders is wrong: the trapped mass, and with it the gas temperature of the heat
+    release, would be wrong by the same factor."""
+    from pipelines.combustion.trapped_mass import IVC_TEMPERATURE_BAND_K
+
+    lo, hi = band_k or IVC_TEMPERATURE_BAND_K
+    if _outside(t_ivc_k, lo, hi):
+        raise fail(
+            path,
+            "implausible-ivc-temperature",
+            f"T_ivc {t_ivc_k:.4g} K from the logged air flow (emissions air_g_per_s "
+            f"{air_g_per_s:.4g} g/s, EGR {egr_pct:.3g} %: trapped mass {trapped_mass_mg:.4g} mg "
+            f"per cylinder and cycle) is outside [{lo:g}, {hi:g}] K: check the air-flow meter and "
+            "its unit (g/s), log egr_pct when the engine recirculates exhaust, and check "
+            "speed_rpm and [engine] cylinders",
         )

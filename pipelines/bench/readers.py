@@ -53,7 +53,12 @@ TIME_DOMAIN_COLUMNS: tuple[str, ...] = ("time_s", "pressure", "encoder_a", "enco
 TDMS_GROUP = "capture"
 TDMS_CHANNELS: tuple[str, ...] = ("pressure", "encoder_a", "encoder_z")
 EMISSIONS_COLUMNS: tuple[str, ...] = ("time_s", "nox_ppm", "co_ppm", "co2_pct", "o2_pct")
-EMISSIONS_OPTIONAL: tuple[str, ...] = ("hc_ppm", "air_g_per_s", "intake_h2o_mol_per_mol")
+EMISSIONS_OPTIONAL: tuple[str, ...] = (
+    "hc_ppm",
+    "air_g_per_s",
+    "intake_h2o_mol_per_mol",
+    "egr_pct",
+)
 FUEL_SCALES_COLUMNS: tuple[str, ...] = ("time_s", "diesel_g")
 FUEL_SCALES_OPTIONAL: tuple[str, ...] = ("gas_g",)
 
@@ -694,8 +699,9 @@ def read_emissions_log(
     channels: Mapping[str, mdf4.ChannelRef] | None = None,
 ) -> pl.DataFrame:
     """``emissions.csv`` / ``emissions.mf4``: ``time_s, nox_ppm, co_ppm, co2_pct, o2_pct`` [+
-    ``hc_ppm``, ``air_g_per_s``], all float64, finite, non-negative, time strictly increasing at
-    1 Hz or faster (median step <= 1 s + 1 %; docs/bench_data.md). Extra columns are dropped.
+    ``hc_ppm``, ``air_g_per_s``, ``intake_h2o_mol_per_mol``, ``egr_pct``], all float64, finite,
+    non-negative, time strictly increasing at 1 Hz or faster (median step <= 1 s + 1 %;
+    docs/bench_data.md). Extra columns are dropped.
     ``channels``: the campaign's ``[mdf4.channels]`` names (MDF4 only)."""
     frame = _read_log(path, EMISSIONS_COLUMNS, EMISSIONS_OPTIONAL, max_bytes, channels)
     step = float(frame.get_column("time_s").diff().median() or 0.0)

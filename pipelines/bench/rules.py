@@ -167,6 +167,11 @@ RULES: tuple[Rule, ...] = (
         "implausible-heat-release",
         "a fired capture releases no heat, or a motored one does (against its compression work)",
     ),
+    Rule(
+        "implausible-ivc-temperature",
+        "the IVC temperature of the trapped mass from the logged air flow, T_ivc = p_ivc V_ivc / "
+        "(m R), outside [280, 450] K",
+    ),
 )
 """Every rule id a bench file can break, with a one-line description (docs, rejected artefact)."""
 

@@ -5,6 +5,8 @@
 - :mod:`pipelines.combustion.thermodynamics`: gamma laws, trapped mass, wall heat transfer;
 - :mod:`pipelines.combustion.gas_properties`: caloric data of the charge from its composition
   (NASA polynomials, Justi), lambda per measurement (issue 14);
+- :mod:`pipelines.combustion.trapped_mass`: trapped mass and IVC temperature (from the logged air
+  flow, or an assumed IVC temperature);
 - :mod:`pipelines.combustion.heat_release`: apparent net and gross heat release (Eq. 17), filter;
 - :mod:`pipelines.combustion.metrics`: IMEP, pmax, burn points and the rest per cycle and for the
   mean cycle (their numba kernels in the private :mod:`pipelines.combustion._kernels`), the brake
@@ -141,6 +143,14 @@ _EXPORTS = {
     "nasa_cv_and_du": "gas_properties",
     "sensible_u_from_coefficients": "gas_properties",
     "trapped_state_from_air_flow": "gas_properties",
+    "IVC_TEMPERATURE_BAND_K": "trapped_mass",
+    "TrappedCharge": "trapped_mass",
+    "burned_gas_fraction": "trapped_mass",
+    "ivc_state": "trapped_mass",
+    "measurement_trapped_charge": "trapped_mass",
+    "per_cycle_mass_kg": "trapped_mass",
+    "trapped_charge_from_air_flow": "trapped_mass",
+    "trapped_charge_from_temperature": "trapped_mass",
     "default_charge": "heat_release",
     "fuel_burn_rate_j_per_deg": "heat_release",
     "soc_and_peak_indices": "heat_release",

@@ -59,7 +59,7 @@ WATER_GAS_K = 3.5
 REQUIRED_CHANNELS = ("nox_ppm", "co_ppm", "co2_pct", "o2_pct")
 GAS_CHANNELS = ("nox_ppm", "co_ppm", "co2_pct", "o2_pct", "hc_ppm")
 """Channels that are mole fractions of the exhaust (dry or wet basis)."""
-OPTIONAL_CHANNELS = ("hc_ppm", "air_g_per_s", "intake_h2o_mol_per_mol")
+OPTIONAL_CHANNELS = ("hc_ppm", "air_g_per_s", "intake_h2o_mol_per_mol", "egr_pct")
 
 
 # --- steady window --------------------------------------------------------------------------

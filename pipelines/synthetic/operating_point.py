@@ -19,7 +19,10 @@ paper gives only trends):
 - Emissions (assumed magnitudes): NOx = (90 + 5.5 T) (N/1500)^0.2 (1 - 1.1 SR) ppm; CO = (120 +
   3000/(T + 8)) (1 + 5 SR) ppm; HC (C1) = (40 + 1200/(T + 8)) (1 + 12 SR) ppm; CO2 and O2 by atom
   balance of the blend (dry); combustion efficiency from the CO and HC energy. Fresh air = the
-  trapped charge less 3 % residual gas and cooled EGR 0.30 (1 - T/120 Nm) (assumed).
+  trapped charge less 3 % residual gas, cooled EGR 0.30 (1 - T/120 Nm) (assumed) and the premixed
+  gas of a dual-fuel blend (it enters with the air; the diesel is injected after IVC), so that the
+  logged air and gas flows and EGR rate give the trapped mass back
+  (:mod:`pipelines.combustion.trapped_mass`).
 """
 
 from __future__ import annotations
@@ -158,8 +161,9 @@ def operating_point_charge(
 ) -> ChargeProperties:
     """The charge of a fired OP: the fuel of the heat per cycle (diesel and gas by the energy
     share, :data:`ASSUMED_COMBUSTION_EFFICIENCY`), burned gas = residual + EGR
-    (:data:`RESIDUAL_FRACTION`, :func:`egr_fraction`), the rest of the trapped mass fresh air,
-    lambda = m_air / (m_fuel AFR_st of the blend)."""
+    (:data:`RESIDUAL_FRACTION`, :func:`egr_fraction`), the rest of the trapped mass the fresh
+    charge, air and the premixed gas, lambda = m_air / (m_fuel AFR_st of the blend) with
+    m_air = fresh - m_gas (as :func:`fuel_and_exhaust_flows` logs it)."""
     energy = gross_heat_j / ASSUMED_COMBUSTION_EFFICIENCY
     m_d = (1.0 - lpg_energy_share) * energy / DIESEL.lhv_j_per_kg
     m_g = lpg_energy_share * energy / gas.lhv_j_per_kg if gas is not None else 0.0
@@ -167,7 +171,7 @@ def operating_point_charge(
         m_d = energy / DIESEL.lhv_j_per_kg
     blend = blend_properties(m_d, m_g, DIESEL, gas)
     burned = RESIDUAL_FRACTION + egr_fraction(torque_nm)
-    lam = trapped_mass_kg * (1.0 - burned) / ((m_d + m_g) * blend.afr_stoich)
+    lam = (trapped_mass_kg * (1.0 - burned) - m_g) / ((m_d + m_g) * blend.afr_stoich)
     return charge_properties(max(lam, 1.0), blend.h_to_c, blend.o_to_c, burned)
 
 
@@ -365,13 +369,14 @@ def fuel_and_exhaust_flows(
     cycles_per_s = speed_rpm / 120.0
     gross_power_w = q_cycle * cycles_per_s * cylinders
     fresh = 1.0 - RESIDUAL_FRACTION - egr_fraction(torque_nm)
-    air_g_per_s = sol.trapped_mass_kg * fresh * cycles_per_s * cylinders * 1e3
+    fresh_g_per_s = sol.trapped_mass_kg * fresh * cycles_per_s * cylinders * 1e3  # air + gas
     em = engine_out_emissions_ppm(speed_rpm, torque_nm, sr)
     eta_c = 0.99
     for _ in range(6):
         fuel_power = gross_power_w / eta_c
         m_d = (1.0 - sr) * fuel_power / DIESEL.lhv_j_per_kg * 1e3
         m_g = sr * fuel_power / gas.lhv_j_per_kg * 1e3 if gas is not None else 0.0
+        air_g_per_s = fresh_g_per_s - m_g  # the premixed gas is part of the fresh charge
         blend = blend_properties(m_d, m_g, DIESEL, gas)
         ex = dry_exhaust_composition(air_g_per_s, m_d + m_g, blend, **em)
         n_dry = ex["dry_mol_per_s"]
@@ -391,6 +396,7 @@ def fuel_and_exhaust_flows(
         "sr_pct": 100.0 * (m_g * (gas.lhv_j_per_kg if gas else 0.0)) / (fuel_power * 1e3),
         "afr": afr,
         "egr_fraction": egr_fraction(torque_nm),
+        "egr_pct": 100.0 * egr_fraction(torque_nm) / (1.0 - RESIDUAL_FRACTION),
         "lambda": afr / blend.afr_stoich,
         "afr_stoich_blend": blend.afr_stoich,
         "blend_h_to_c": blend.h_to_c,

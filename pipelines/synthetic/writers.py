@@ -237,6 +237,7 @@ LOG_UNITS = {
     "o2_pct": "%",
     "hc_ppm": "ppm",
     "air_g_per_s": "g/s",
+    "egr_pct": "%",
     "diesel_g": "g",
     "gas_g": "g",
 }
@@ -274,7 +275,9 @@ def write_logs(
 ) -> None:
     """emissions.csv (1 Hz, analyser noise and resolution) and fuel_scales.csv (cumulative grams
     falling at the mass flows, scale noise and resolution; the gas scale constant for DF100), or
-    the same samples as emissions.mf4 / fuel_scales.mf4 (``log_format="mf4"``)."""
+    the same samples as emissions.mf4 / fuel_scales.mf4 (``log_format="mf4"``). emissions
+    carries the EGR rate ``egr_pct`` (``logs["egr_pct"]``, 2 % relative noise, 0.01 %-point
+    steps), drawn after every other channel so that their samples do not depend on it."""
     t = np.arange(duration_s + 1, dtype=np.float64)
     n = t.size
 
@@ -294,10 +297,6 @@ def write_logs(
             ),
         }
     )
-    if log_format == "mf4":
-        _write_log_mf4(mdir / "emissions.mf4", em)
-    else:
-        em.write_csv(mdir / "emissions.csv")
     d0 = float(rng.uniform(3000.0, 5000.0))
     diesel = _round_to(d0 - logs["diesel_g_per_s"] * t + 0.02 * rng.standard_normal(n), 0.01)
     g0 = float(rng.uniform(6000.0, 9000.0))
@@ -306,6 +305,12 @@ def write_logs(
     else:
         gas = np.full(n, round(g0, 2))
     scales = pl.DataFrame({"time_s": t, "diesel_g": diesel, "gas_g": gas})
+    if "egr_pct" in logs:
+        em = em.with_columns(egr_pct=noisy(float(logs["egr_pct"]), 0.02, 0.01))
+    if log_format == "mf4":
+        _write_log_mf4(mdir / "emissions.mf4", em)
+    else:
+        em.write_csv(mdir / "emissions.csv")
     if log_format == "mf4":
         _write_log_mf4(mdir / "fuel_scales.mf4", scales)
     else:

@@ -176,6 +176,8 @@ CASES: tuple[Case, ...] = (
     Case("co2_as_fraction", "implausible-concentration", _csv("emissions.csv", co2_pct=pl.col("co2_pct") / 100)),
     Case("scales_in_kg", "implausible-fuel-flow", _csv("fuel_scales.csv", diesel_g=pl.col("diesel_g") / 1000)),
     Case("air_flow_x2", "carbon-balance", _csv("emissions.csv", air_g_per_s=pl.col("air_g_per_s") * 2)),
+    # EGR logged far above the bench's: the trapped mass of the air flow x 1.9, T_ivc ~ 170 K
+    Case("egr_60_pct", "implausible-ivc-temperature", _csv("emissions.csv", egr_pct=pl.lit(60.0))),
     # engine geometry (campaign.toml)
     Case("camp-cr-1.05", "implausible-engine", _campaign("compression_ratio", "compression_ratio = 1.05"), campaign_level=True),
     Case("camp-cyl-1e20", "implausible-engine", _campaign("cylinders", "cylinders = 100000000000000000000"), campaign_level=True),
