@@ -359,6 +359,7 @@ def combustion_metrics(
         row["lambda_analysis"] = charge.air_ratio
         row["lambda_analysis_source"] = lambda_source  # type: ignore[assignment]
         row.update(_trapped_columns(trapped, charge))  # type: ignore[arg-type]
+        row["combustion_noise_attenuation"] = campaign.structure_attenuation_source  # type: ignore[assignment]
         if measurement.mode == "motored":
             # nothing burns: no burn angles, and FMEP = IMEP - BMEP is not a friction figure
             for col in BURN_ANGLE_COLUMNS:
@@ -449,6 +450,7 @@ def _indicating(
         ),
         ivc_deg=cfg.ivc_deg,
         evo_deg=cfg.evo_deg,
+        structure_attenuation=campaign.structure_attenuation,
     )
 
 

@@ -39,6 +39,14 @@ from pipelines.bench.rules import RULES as RULES
 from pipelines.bench.rules import Rule as Rule
 from pipelines.bench.rules import fail as fail
 from pipelines.combustion.geometry import CylinderGeometry
+from pipelines.combustion.noise import (
+    ATTENUATION_CAMPAIGN,
+    ATTENUATION_DEFAULT,
+    ATTENUATION_NONE,
+    DEFAULT_STRUCTURE_ATTENUATION,
+    AttenuationTable,
+    validate_structure_attenuation,
+)
 from pipelines.errors import ConfigError
 from pipelines.exhaust.fuels import fuel_properties
 from pipelines.toml_values import TomlValueError
@@ -123,6 +131,11 @@ class Campaign:
     injection_threshold_fraction: float = 0.10
     """Extension: ``[injection] threshold_fraction``, the SOI/EOI level as a fraction of the
     channel's swing (:mod:`pipelines.combustion.injection`)."""
+    structure_attenuation: AttenuationTable | None = DEFAULT_STRUCTURE_ATTENUATION
+    """Extension ``[noise] structure_attenuation_hz`` / ``_db``: the combustion-noise meter's
+    structure attenuation (None: the A-weighted cylinder pressure level alone)."""
+    structure_attenuation_source: str = ATTENUATION_DEFAULT
+    """Where ``structure_attenuation`` comes from (:mod:`pipelines.combustion.noise`)."""
 
 
 @dataclass(frozen=True)
@@ -348,7 +361,7 @@ def read_campaign(campaign_dir: Path) -> Campaign:
         doc,
         "campaign.toml",
         {"engine", "encoder", "pressure_sensor", "fuels"},
-        {"tdc", "mdf4", "ambient", "vehicle", "injection", "uncertainty", "cylinders"},
+        {"tdc", "mdf4", "ambient", "vehicle", "injection", "uncertainty", "cylinders", "noise"},
     )
     vehicle = _string(path, doc, "vehicle", "campaign.toml") if "vehicle" in doc else None
 
@@ -457,6 +470,7 @@ def read_campaign(campaign_dir: Path) -> Campaign:
                 path, inj, "threshold_fraction", "[injection]", lo=0.01, hi=0.9
             )
 
+    attenuation, attenuation_source = _structure_attenuation(path, doc)
     layout = parse_cylinder_layout(
         path,
         eng,
@@ -485,7 +499,29 @@ def read_campaign(campaign_dir: Path) -> Campaign:
         intake_h2o_mol_per_mol=intake_h2o,
         injection_signal=injection_signal,
         injection_threshold_fraction=injection_fraction,
+        structure_attenuation=attenuation,
+        structure_attenuation_source=attenuation_source,
     )
+
+
+def _structure_attenuation(path: Path, doc: dict[str, Any]) -> tuple[AttenuationTable | None, str]:
+    """Extension ``[noise]``: the combustion-noise meter's structure attenuation,
+    ``structure_attenuation_hz`` (strictly increasing, positive) and ``structure_attenuation_db``
+    (one finite value per frequency), both required in the table; both empty (``[]``) for the
+    pure A-weighted level. Without ``[noise]`` the assumed default table."""
+    if "noise" not in doc:
+        return DEFAULT_STRUCTURE_ATTENUATION, ATTENUATION_DEFAULT
+    noise_table = _table(path, doc, "noise")
+    keys = {"structure_attenuation_hz", "structure_attenuation_db"}
+    _check_keys(path, noise_table, "[noise]", keys, set())
+    with _contract_rule(path):
+        hz = toml_values.numbers(noise_table, "structure_attenuation_hz", "[noise]", min_len=0)
+        db = toml_values.numbers(noise_table, "structure_attenuation_db", "[noise]", min_len=0)
+    try:
+        table = validate_structure_attenuation(hz, db)
+    except ValueError as exc:
+        raise fail(path, "invalid-value", f"[noise] {exc}") from None
+    return table, ATTENUATION_CAMPAIGN if table is not None else ATTENUATION_NONE
 
 
 def _measured_tdc(

@@ -68,13 +68,15 @@ def indicating_metrics(
     injection_config: injection.InjectionConfig | None = None,
     ivc_deg: float = -140.0,
     evo_deg: float = 130.0,
+    structure_attenuation: noise.AttenuationTable | None = noise.DEFAULT_STRUCTURE_ATTENUATION,
 ) -> IndicatingMetrics:
     """Per-cycle columns (:data:`PER_CYCLE_COLUMNS`) and the per-measurement summary.
 
     ``pressure_pa``: (cycles, n) the valid cycles, unfiltered; ``per_cycle`` / ``mean_cycle``:
     the metrics of :func:`pipelines.combustion.metrics.analyse_cycles` for them (``soc_deg``,
     ``dpdphi_max_bar_per_deg``, ``pmax_bar``, ``ca50_deg``, ``imep_net_bar``,
-    ``imep_gross_bar``); ``injection_signal``: (cycles, n) on the same grid, or None.
+    ``imep_gross_bar``); ``injection_signal``: (cycles, n) on the same grid, or None;
+    ``structure_attenuation``: the noise meter's table (None: the A-weighted level alone).
     """
     phi = np.asarray(crank_deg, dtype=np.float64)
     p = np.atleast_2d(np.asarray(pressure_pa, dtype=np.float64))
@@ -113,7 +115,9 @@ def indicating_metrics(
     out["dpdt_max_bar_per_ms"] = noise.pressure_rise_rate_bar_per_ms(
         col["dpdphi_max_bar_per_deg"], speed_rpm
     )
-    out["combustion_noise_db"] = noise.combustion_noise_db(phi, p, speed_rpm)
+    out["combustion_noise_db"] = noise.combustion_noise_db(
+        phi, p, speed_rpm, attenuation=structure_attenuation
+    )
     out["peak_temperature_k"] = noise.peak_temperature_k(
         phi, p, geometry, ivc_temperature_k=intake_temperature_k, ivc_deg=ivc_deg, evo_deg=evo_deg
     )
