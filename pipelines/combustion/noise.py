@@ -29,6 +29,8 @@ rise rate per millisecond, a combustion-noise level in dB and the ringing intens
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import numpy.typing as npt
 
@@ -86,7 +88,7 @@ def validate_structure_attenuation(
         raise ValueError(f"structure attenuation values must be finite, got {bad[0]!r}")
     if hz[0] <= 0:
         raise ValueError(f"structure_attenuation_hz must be positive frequencies, got {hz[0]!r}")
-    for a, b in zip(hz, hz[1:], strict=False):
+    for a, b in itertools.pairwise(hz):
         if not b > a:
             raise ValueError(
                 f"structure_attenuation_hz must increase strictly: {b!r} Hz after {a!r} Hz"
