@@ -141,6 +141,7 @@ _EXPORTS = {
     "check_motored_capture": "plausibility",
     "check_engine_geometry": "plausibility",
     "check_fmep_bar": "plausibility",
+    "check_ivc_temperature_k": "plausibility",
     "check_heat_release_j": "plausibility",
     "check_operating_point_set_point": "plausibility",
     "check_pegged_cycle": "plausibility",
