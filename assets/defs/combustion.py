@@ -157,12 +157,15 @@ def _trapped(
     p_pa: np.ndarray,
     charge: ChargeProperties,
     cfg: HeatReleaseConfig,
+    *,
+    check: bool = True,
 ) -> TrappedCharge:
     """The trapped mass and T_ivc (pipelines.combustion.trapped_mass.measurement_trapped_charge):
     from the logged air flow (emissions ``exhaust_flow_method`` = "air-flow"), the measured gas
     flow (premixed, trapped with the air) and the logged EGR when there is one, refused
-    (``implausible-ivc-temperature``) when its T_ivc is outside the band; else the intake
-    temperature as T_ivc."""
+    (``implausible-ivc-temperature``) when its T_ivc is outside the band (``check``; the
+    ``heat_release`` curves leave the refusal to ``combustion_metrics``, which runs after them
+    and purges what they wrote); else the intake temperature as T_ivc."""
     em = read_partition(settings.warehouse, "emissions", key)
     sr = read_partition(settings.warehouse, "substitution_ratio", key)
     logged = (
@@ -188,7 +191,7 @@ def _trapped(
         premixed_fuel_g_per_s=gas if gas is not None and np.isfinite(gas) else 0.0,
         egr_pct=egr,
     )
-    if trapped.source == SOURCE_AIR_FLOW:
+    if check and trapped.source == SOURCE_AIR_FLOW:
         check_ivc_temperature_k(
             measurement.emissions_file or measurement.path,
             trapped.t_ivc_k,
@@ -236,7 +239,9 @@ def heat_release_curves(
         campaign, measurement = load_measurement(settings.landing_path, key)
         crank, p_pa = mean["crank_deg"].to_numpy(), mean["pressure_bar"].to_numpy() * PA_PER_BAR
         charge, _ = _charge(settings, key, campaign, measurement)
-        trapped = _trapped(settings, key, campaign, measurement, crank, p_pa, charge, cfg)
+        trapped = _trapped(
+            settings, key, campaign, measurement, crank, p_pa, charge, cfg, check=False
+        )
         kw = {
             "speed_rpm": measurement.speed_rpm,
             "intake_temperature_k": measurement.intake_air_temperature_c + ZERO_CELSIUS_K,

@@ -93,7 +93,9 @@ class HeatReleaseConfig:
       -140 and +130 deg (inlet closing some 40 deg after BDC, exhaust opening some 50 deg before;
       typical of a small high-speed diesel; set them from the engine's valve timing when known).
     - ``ivc_temperature_k``: the gas temperature at IVC for the trapped mass; ``None`` (default)
-      takes the intake air temperature given to the analysis.
+      takes the intake air temperature given to the analysis. The combustion stage sets it per
+      measurement from the logged air flow when there is one
+      (:mod:`pipelines.combustion.trapped_mass`).
     - ``gas_constant_j_per_kgk``: the charge's specific gas constant, dry air 287.05 J/(kg K).
     - ``fuel_burn``: True (default) also computes the heat release of the fuel burn
       (:func:`fuel_burn_heat_release`: gas properties from the charge composition, wall heat
