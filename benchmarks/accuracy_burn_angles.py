@@ -6,11 +6,14 @@
 1. The two forward models of tests/pipelines/combustion/forward_models.py (Justi u(T, lambda) +
    Hohenberg; NIST Shomate species + Woschni), a Wiebe burn, lambda 1.3/2/3/4 x 1,000/2,500/4,000
    rpm: the largest |error| of CA10, CA50, CA90 [deg] and of the heat [%] per model, for the fuel
-   burn (the reported columns) and for the constant-gamma Eq. 17 net analysis (``*_net_*``).
+   burn (the reported columns) and for the constant-gamma Eq. 17 net analysis (``*_net_*``), and
+   the SOC error [deg] against the Wiebe start (signed: the range min..max over the grid), with
+   the reported SOC (threshold of the rate) and the cumulative minimum it replaced (``Qmin``).
 2. ``--demo``: ``cyclebench demo`` into a temporary folder (or ``--warehouse``/``--landing`` of an
    existing demo run), then every fired measurement's ``combustion_metrics`` against the truth
    the synthetic bench wrote (``truth_cycles.parquet``: the mean gross heat release; its burn
-   angles by the first crossing of 10/50/90 % of its integral).
+   angles by the first crossing of 10/50/90 % of its integral; SOC against the solved mean
+   cycle's Wiebe start, ``wiebe_start_deg`` of truth.toml).
 
 Prints a table; not a test (the tests hold the goals on a smaller grid).
 """
@@ -22,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +36,12 @@ sys.path.insert(0, str(ROOT))
 
 from pipelines.combustion.gas_properties import charge_properties  # noqa: E402
 from pipelines.combustion.geometry import CylinderGeometry  # noqa: E402
-from pipelines.combustion.heat_release import HeatReleaseConfig  # noqa: E402
-from pipelines.combustion.metrics import cycle_metrics  # noqa: E402
+from pipelines.combustion.heat_release import (  # noqa: E402
+    HeatReleaseConfig,
+    fuel_burn_heat_release,
+    heat_release,
+)
+from pipelines.combustion.metrics import burn_points_deg, cycle_metrics  # noqa: E402
 from tests.pipelines.combustion import forward_models as fm  # noqa: E402
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
@@ -42,9 +50,11 @@ WALL = {"justi-hohenberg": "hohenberg", "shomate-woschni": "woschni"}
 
 def forward_model_grid() -> None:
     print("forward models: max |error| over lambda 1.3/2/3/4 x 1000/2500/4000 rpm")
-    print(f"{'model':16s} {'analysis':10s} {'CA10':>6s} {'CA50':>6s} {'CA90':>6s} {'heat %':>7s}")
+    print(f"{'model':16s} {'analysis':10s} {'CA10':>6s} {'CA50':>6s} {'CA90':>6s} {'heat %':>7s}"
+          f" {'SOC min..max':>13s} {'Qmin SOC min..max':>18s}")  # fmt: skip
     for model, wall in WALL.items():
         errs: dict[str, list[np.ndarray]] = {"fuel burn": [], "net": []}
+        socs: dict[str, list[tuple[float, float]]] = {"fuel burn": [], "net": []}
         for lam in (1.3, 2.0, 3.0, 4.0):
             for rpm in (1000.0, 2500.0, 4000.0):
                 c = fm.Case(model, lam, rpm)
@@ -63,9 +73,31 @@ def forward_model_grid() -> None:
                     ca = [float(m[f"ca{k}{sfx}_deg"]) for k in (10, 50, 90)]
                     heat = float(m[f"total_hr{sfx}_j"]) / run.burned_heat_j - 1.0
                     errs[key].append(np.array([*np.subtract(ca, truth), 100.0 * heat]))
+                    q_min = _cumulative_minimum_soc_deg(run, cfg, c, key == "fuel burn")
+                    socs[key].append((float(m[f"soc{sfx}_deg"]) - c.start_deg,
+                                      q_min - c.start_deg))  # fmt: skip
         for key, rows in errs.items():
             mx = np.max(np.abs(np.array(rows)), axis=0)
-            print(f"{model:16s} {key:10s} {mx[0]:6.2f} {mx[1]:6.2f} {mx[2]:6.2f} {mx[3]:7.2f}")
+            sc = np.array(socs[key])
+            print(f"{model:16s} {key:10s} {mx[0]:6.2f} {mx[1]:6.2f} {mx[2]:6.2f} {mx[3]:7.2f} "
+                  f"{sc[:, 0].min():6.2f}..{sc[:, 0].max():5.2f} "
+                  f"{sc[:, 1].min():11.2f}..{sc[:, 1].max():5.2f}")  # fmt: skip
+
+
+def _cumulative_minimum_soc_deg(
+    run: fm.Run, cfg: HeatReleaseConfig, c: fm.Case, fuel_burn: bool
+) -> float:
+    """The SOC of before the rate threshold: the angle of the cumulative minimum before the
+    maximum, searched from ``soc_search_start_deg`` (the numpy reference's burn points)."""
+    kw = {"speed_rpm": c.speed_rpm, "config": cfg, "motored_pressure_pa": run.motored_pressure_pa}
+    if fuel_burn:
+        cum = fuel_burn_heat_release(
+            run.crank_deg, run.pressure_pa, AJM,
+            charge=charge_properties(c.air_ratio, c.h_to_c, 0.0, c.residual_fraction), **kw,
+        ).cumulative_j  # fmt: skip
+    else:
+        cum = heat_release(run.crank_deg, run.pressure_pa, AJM, **kw).cumulative_net_hr_j
+    return float(burn_points_deg(run.crank_deg, cum, search_start_deg=cfg.soc_search_start_deg)[0])
 
 
 def _truth_angles(crank: np.ndarray, hrr: np.ndarray) -> tuple[list[float], float]:
@@ -92,7 +124,8 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
     con = connect_read_only(str(warehouse))
     rows = con.sql(
         "SELECT campaign, measurement, ca10_deg, ca50_deg, ca90_deg, total_hr_j, ca10_net_deg, "
-        "ca50_net_deg, ca90_net_deg, total_hr_net_j, lambda_analysis, lambda_analysis_source "
+        "ca50_net_deg, ca90_net_deg, total_hr_net_j, lambda_analysis, lambda_analysis_source, "
+        "soc_deg, soc_net_deg, ignition_delay_deg "
         "FROM combustion_metrics WHERE mode = 'fired' ORDER BY measurement"
     ).pl()
     out = []
@@ -100,6 +133,8 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
         (folder,) = [p for p in Path(landing).rglob("truth_cycles.parquet")
                      if p.parent.name == r["campaign"]] or list(Path(landing).rglob("truth_cycles.parquet"))[:1]  # fmt: skip
         t = pl.read_parquet(folder).filter(pl.col("measurement") == r["measurement"])
+        tm = tomllib.loads((folder.parent / "truth.toml").read_text())["measurements"]
+        tm = tm[r["measurement"]]
         ca_t, q_t = _truth_angles(t["crank_deg"].to_numpy(), t["gross_hrr_j_per_deg"].to_numpy())
         out.append({
             "measurement": r["measurement"],
@@ -108,6 +143,9 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
             "dca10_net": r["ca10_net_deg"] - ca_t[0], "dca50_net": r["ca50_net_deg"] - ca_t[1],
             "dca90_net": r["ca90_net_deg"] - ca_t[2],
             "dheat_net_pct": 100 * (r["total_hr_net_j"] / q_t - 1),
+            "dsoc": r["soc_deg"] - tm["wiebe_start_deg"],
+            "dsoc_net": r["soc_net_deg"] - tm["wiebe_start_deg"],
+            "dign_delay": r["ignition_delay_deg"] - tm.get("ignition_delay_deg", np.nan),
             "lambda": r["lambda_analysis"], "source": r["lambda_analysis_source"],
         })  # fmt: skip
     frame = pl.DataFrame(out)

@@ -68,6 +68,7 @@ _EXPORTS = {
     "apparent_combustion_efficiency": "metrics",
     "bmep_bar": "metrics",
     "burn_points_deg": "metrics",
+    "soc_from_rate_threshold_deg": "metrics",
     "check_burn_order": "metrics",
     "check_fmep_plausible": "metrics",
     "check_motored_heat_release": "metrics",

@@ -174,6 +174,7 @@ def _metrics_kernel(
     r_b: float,
     burn_iterations: int,
     soc_start: int,
+    soc_fraction: float,
     out: FloatArray,
 ) -> None:
     # (nogil: the bench steps analyse several measurements at once in threads)
@@ -225,7 +226,7 @@ def _metrics_kernel(
                 p[c], raw_v, seg_v, qn, qg, qw, cum_n, cum_g, v, dv, lnv, h, full, ig0, ig1, i0,
                 pad, do_filter, gamma_const, brunt, wall, p_mot_shape, p_mot_scaled, area, v_pow,
                 v_m055, t_ivc, t_wall, wall_const, c1sp, c2vd, s_per_deg, vd, phi0, legacy_gross,
-                fuel_burn, fb_coef, dh_ref, r_u, r_b, burn_iterations, soc_start, qf,
+                fuel_burn, fb_coef, dh_ref, r_u, r_b, burn_iterations, soc_start, soc_fraction, qf,
                 cum_f, xb, dxb, f_scr, out[c],
             )  # fmt: skip
 
@@ -414,6 +415,27 @@ def _windowed_first_argmin(cum: FloatArray, start: int, imax: int) -> tuple[floa
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _soc_rate_threshold(q: FloatArray, start: int, imax: int, imin: int, fraction: float) -> float:
+    """SOC as a fractional index into the window (NaN when the cumulative's maximum ``imax``
+    precedes the search start): the last upward crossing of ``fraction`` times the rate's first
+    maximum over q[start : imax + 1] before that peak, linearly interpolated; ``imin`` (the
+    cumulative minimum) when the peak is not positive or the rate stays above the threshold back
+    to ``start`` (as :func:`pipelines.combustion.metrics.soc_from_rate_threshold_deg`)."""
+    if imax < start:
+        return np.nan
+    qpk, k = _first_argmax(q[start : imax + 1])
+    if not qpk > 0.0:
+        return float(imin)
+    thr = fraction * qpk
+    k += start
+    while k > start and q[k - 1] >= thr:
+        k -= 1
+    if k == start:
+        return float(imin)
+    return k - 1 + (thr - q[k - 1]) / (q[k] - q[k - 1])
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _burn_angles(
     cum: FloatArray,
     imin: int,
@@ -484,6 +506,7 @@ def _one_cycle(
     r_b: float,
     burn_iterations: int,
     soc_start: int,
+    soc_fraction: float,
     qf: FloatArray,
     cum_f: FloatArray,
     xb: FloatArray,
@@ -624,7 +647,7 @@ def _one_cycle(
         qpk_raw = qpk
     ca = np.empty(3)
     _burn_angles(cum_n, imin_n, imax_n, min_n, max_n - min_n, i0, h, phi0, ca)
-    o[17] = phi0 + (i0 + imin_n) * h
+    o[17] = phi0 + (i0 + _soc_rate_threshold(qn, soc_start, imax_n, imin_n, soc_fraction)) * h
     o[18] = ca[0]
     o[19] = ca[1]
     o[20] = ca[2]
@@ -704,7 +727,7 @@ def _one_cycle(
             for k in range(1, nw - 1):
                 dxb[k] = (xb[k + 1] - xb[k - 1]) * inv2h
         _burn_angles(cum_f, imin_f, imax_f, min_f, max_f - min_f, i0, h, phi0, ca)
-        o[10] = phi0 + (i0 + imin_f) * h
+        o[10] = phi0 + (i0 + _soc_rate_threshold(qf, soc_start, imax_f, imin_f, soc_fraction)) * h
         o[15] = max_f - min_f
     else:
         _burn_angles(cum_b, imin_g, imax_g, min_g, max_g - min_g, i0, h, phi0, ca)

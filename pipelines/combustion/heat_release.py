@@ -104,10 +104,18 @@ class HeatReleaseConfig:
       CA90 within 0.63 deg of the truth (2 passes after the first: 0.39 deg, the angles then
       move by below 0.05 deg with a third) at 2 passes instead of 3 (docs/benchmarks.md: 4.7x instead
       of 5.6-6.1x the constant-gamma kernel's time on ``--cycles 40``).
-    - ``soc_search_start_deg``: SOC (the minimum of the cumulative heat release before its
-      maximum) is searched from this angle on, default -50 deg (a window around TDC that holds
-      any pilot injection of a diesel; never IVC, where a drift of the compression part would
-      put it).
+    - ``soc_search_start_deg``: SOC and the baseline of the burn angles (the minimum of the
+      cumulative heat release before its maximum) are searched from this angle on, default -50
+      deg (a window around TDC that holds any pilot injection of a diesel; never IVC, where a
+      drift of the compression part would put it).
+    - ``soc_rate_threshold_fraction``: SOC is the last upward crossing, before the peak of the
+      (filtered) rate, of this fraction of the peak rate
+      (:func:`pipelines.combustion.metrics.soc_from_rate_threshold_deg`), default 0.02: a
+      Wiebe burn of shape 1.2 over 55 deg reaches it 0.39 deg after its start, the synthetic
+      bench's double Wiebe 0.14-0.31 deg (0.05: 0.92 and 0.4-0.5 deg), while the rate's residual
+      before SOC is about 0.1 J/deg against peaks of 15-70 J/deg
+      (``benchmarks/accuracy_burn_angles.py``). The cumulative minimum SOC it replaces was
+      10-12 deg early on the forward models, where the fuel burn's cumulative is flat before SOC.
     """
 
     gamma_model: Literal["constant", "brunt"] = "constant"
@@ -128,6 +136,7 @@ class HeatReleaseConfig:
     fuel_burn: bool = True
     burn_iterations: int = 1
     soc_search_start_deg: float = -50.0
+    soc_rate_threshold_fraction: float = 0.02
 
     @property
     def fuel_burn_wall_heat(self) -> Literal["woschni", "hohenberg"]:
@@ -528,7 +537,10 @@ def heat_release(
 class FuelBurnResult:
     """Heat release of the fuel burn (:func:`fuel_burn_heat_release`), arrays along the last
     axis on the analysis grid; ``hrr``, ``wall`` zero and ``cumulative``, ``burned_fraction``,
-    ``temperature_k`` NaN outside [IVC, EVO]. ``soc_index`` is the grid index of SOC."""
+    ``temperature_k`` NaN outside [IVC, EVO]. ``soc_index`` is the grid index of the cumulative
+    minimum searched from ``soc_search_start_deg`` (the baseline of the burned fraction and of
+    the burn angles; the reported SOC is the rate threshold's,
+    :func:`pipelines.combustion.metrics.soc_from_rate_threshold_deg`)."""
 
     crank_deg: FloatArray
     hrr_j_per_deg: FloatArray

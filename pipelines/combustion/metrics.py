@@ -17,9 +17,14 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
   its maximum: x = (Q - Q_min)/(Q_max - Q_min), Q_min taken at or before the angle of Q_max. CA10,
   CA50, CA90 are the first angles after Q_min where x reaches 0.1, 0.5, 0.9 (linear interpolation
   between grid points); burn duration = CA90 - CA10.
-- Start of combustion (SOC): the angle of the minimum of the cumulative *net* heat release before
-  its maximum, i.e. where the apparent NHRR turns from negative (wall loss, fuel evaporation) to
-  positive for good.
+- Start of combustion (SOC, ``soc_deg`` of the fuel burn, ``soc_net_deg`` of the net analysis):
+  where the heat release rate rises through ``soc_rate_threshold_fraction`` (2 %) of its peak
+  for the last time before that peak, searched from ``soc_search_start_deg``
+  (:func:`soc_from_rate_threshold_deg`); the angle of Q_min is its fallback. Before issue 14 it
+  was Q_min's angle, 10-12 deg early on the forward models where the fuel burn's cumulative is
+  flat before SOC. The burn angles and the total heat keep Q_min as their baseline: the heat
+  between Q_min and SOC is that of a rate below 2 % of its peak (below 0.05 % of the total on the
+  forward models), and Q_min keeps ``total_hr_net_j`` the net heat it always was.
 - Total heat released: Q_max - Q_min of the net (``total_hr_j``) and of the gross
   (``total_gross_hr_j``) cumulative heat release.
 - Over the cycles: mean, standard deviation (ddof = 1), COV of IMEP = std/mean x 100 %, lowest
@@ -223,6 +228,60 @@ def burn_points_deg(
     )
 
 
+def soc_from_rate_threshold_deg(
+    crank_deg: npt.ArrayLike,
+    hrr_j_per_deg: npt.ArrayLike,
+    cumulative_hr_j: npt.ArrayLike,
+    *,
+    fraction: float,
+    search_start_deg: float,
+) -> FloatArray:
+    """Start of combustion [deg] by a threshold of the heat release rate (numpy reference of the
+    kernel's SOC; docs/method.md §6.4):
+
+    over the closed window (where ``cumulative_hr_j`` is finite), with Q_max the first maximum
+    of the cumulative and the search from ``search_start_deg`` on, the rate's first maximum
+    q_pk between the search start and Q_max; SOC is the last upward crossing of
+    ``fraction`` q_pk before that peak (walking back from the peak to the first sample below the
+    threshold, linearly interpolated between it and the next). The rate turning positive for
+    good is the start of combustion (Heywood §10.3, §10.5: ignition delay to the start of the
+    rise of the heat release rate); a threshold of the peak keeps the crossing clear of the
+    residual of the analysis before SOC (about +-0.1 J/deg of the fuel burn on the forward models
+    and the filtered noise of the bench), walking back from the peak keeps it clear of noise
+    earlier in the compression. Fallback, the angle of Q_min (the first minimum of the cumulative
+    at or before Q_max from the search start, the baseline of the burn angles): when the peak
+    rate is not positive or the rate stays above the threshold back to the search start. NaN
+    when Q_max comes before the search start (nothing burns in the search window; never IVC).
+    """
+    phi = np.asarray(crank_deg, dtype=np.float64)
+    q_all = np.atleast_2d(np.asarray(hrr_j_per_deg, dtype=np.float64))
+    cum_all = np.atleast_2d(np.asarray(cumulative_hr_j, dtype=np.float64))
+    h = grid_step_deg(phi)
+    s0 = int(np.searchsorted(phi, wrap_to_grid_deg(search_start_deg, phi) - 1e-9))
+    out = np.full(cum_all.shape[0], np.nan)
+    for r in range(cum_all.shape[0]):
+        (win,) = np.nonzero(np.isfinite(cum_all[r]))
+        w0 = int(win[0])
+        cum = cum_all[r, w0 : int(win[-1]) + 1]
+        q = q_all[r, w0 : int(win[-1]) + 1]
+        lo = max(s0 - w0, 0)
+        imax = int(np.argmax(cum))
+        if imax < lo:
+            continue
+        imin = lo + int(np.argmin(cum[lo : imax + 1]))
+        ipk = lo + int(np.argmax(q[lo : imax + 1]))
+        soc = float(imin)
+        if q[ipk] > 0.0:
+            thr = fraction * q[ipk]
+            k = ipk
+            while k > lo and q[k - 1] >= thr:
+                k -= 1
+            if k > lo:
+                soc = k - 1 + (thr - q[k - 1]) / (q[k] - q[k - 1])
+        out[r] = phi[w0] + soc * h
+    return out.reshape(np.shape(cumulative_hr_j)[:-1])
+
+
 def cycle_metrics_reference(
     crank_deg: npt.ArrayLike,
     pressure_pa: npt.ArrayLike,
@@ -255,7 +314,9 @@ def cycle_metrics_reference(
     net = imep_bar(phi, p_raw, geometry)
     gross = imep_bar(phi, p_raw, geometry, gross=True)
     s0 = cfg.soc_search_start_deg
-    soc_n, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, search_start_deg=s0)
+    _, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, search_start_deg=s0)
+    soc_kw = {"fraction": cfg.soc_rate_threshold_fraction, "search_start_deg": s0}
+    soc_n = soc_from_rate_threshold_deg(phi, hr.net_hrr_j_per_deg, hr.cumulative_net_hr_j, **soc_kw)
     _, total_gross, ca_g, _ = burn_points_deg(phi, hr.cumulative_gross_hr_j, search_start_deg=s0)
     if cfg.fuel_burn:
         fb = fuel_burn_heat_release(
@@ -263,7 +324,8 @@ def cycle_metrics_reference(
             intake_temperature_k=intake_temperature_k, config=cfg,
             motored_pressure_pa=motored_pressure_pa,
         )  # fmt: skip
-        soc, total, ca, _ = burn_points_deg(phi, fb.cumulative_j, search_start_deg=s0)
+        _, total, ca, _ = burn_points_deg(phi, fb.cumulative_j, search_start_deg=s0)
+        soc = soc_from_rate_threshold_deg(phi, fb.hrr_j_per_deg, fb.cumulative_j, **soc_kw)
     else:
         soc, total = soc_n, total_net
         ca = ca_g if cfg.wall_heat is not None else ca_n
@@ -421,7 +483,8 @@ def cycle_metrics(
         cfg.gas_constant_j_per_kgk, cfg.wall_temperature_k, wall_const,
         cfg.woschni_c1 * sp, cfg.woschni_c2 * geometry.displacement_m3, 1.0 / (6.0 * speed_rpm),
         geometry.displacement_m3, float(phi[0]), cfg.wall_heat is not None, cfg.fuel_burn,
-        fb_coef, dh_ref, r_u, r_b, int(cfg.burn_iterations), max(s0, 0), out,
+        fb_coef, dh_ref, r_u, r_b, int(cfg.burn_iterations), max(s0, 0),
+        float(cfg.soc_rate_threshold_fraction), out,
     )  # fmt: skip
     shape = p_in.shape[:-1]
     return {name: out[:, k].reshape(shape) for name, k in _COL.items()}
