@@ -35,7 +35,7 @@ from numba.extending import intrinsic
 
 FloatArray = npt.NDArray[np.float64]
 
-LANES = 32
+LANES = 16
 """Cycles filtered together by the kernel (the recursive filter is latency-bound along the
 samples; independent cycles side by side fill the vector lanes)."""
 
@@ -196,7 +196,7 @@ def _metrics_kernel(
     cum_f = np.empty(nw)
     xb = np.empty(nw)
     dxb = np.empty(nw)
-    f_scr = np.empty((3, nw))
+    f_scr = np.empty((4, nw))
     if do_filter:
         wrapped = np.empty((1 if inside else LANES, seg_len))
         blk = np.empty((seg_len, LANES))
@@ -659,9 +659,6 @@ def _one_cycle(
         # fraction (pipelines.combustion.heat_release.fuel_burn_rate_j_per_deg)
         d_r = r_b - r_u
         mass = mass_r / r_u
-        for k in range(nw):
-            xb[k] = 0.0
-            dxb[k] = 0.0
         max_f, imax_f, min_f, imin_f = 0.0, 0, 0.0, 0
         # the coefficients of both NASA ranges as scalars: a select per coefficient keeps the
         # sweep vectorised (gas_properties.ChargeProperties.difference_arrays)
@@ -674,41 +671,66 @@ def _one_cycle(
         j0, j1, j2, j3, j4, j5 = hi_c[10], hi_c[11], hi_c[12], hi_c[13], hi_c[14], hi_c[15]
         du0 = dh_ref - d_r * 298.15
         inv_mass = 1.0 / mass
-        # what does not change between the passes: V dp + p dV, p dV + the wall heat, p V / m
-        fa, fb, fc = f_scr[0], f_scr[1], f_scr[2]
+        inv_ru = 1.0 / r_u
+        # what does not change between the passes: V dp + p dV, p dV + the wall heat, p V / m;
+        # pass 0 (x = 0, dx/dphi = 0: the unburned charge alone) needs only c_v of the unburned
+        # charge, its rate q0 is kept: later passes reuse it before the SOC baseline of the pass
+        # before (x and dx/dphi are zero there), and compute the rest
+        fa, fb, fc, q0 = f_scr[0], f_scr[1], f_scr[2], f_scr[3]
         for k in range(nw):
             pk = seg0[k]
             pdv = pk * dvw[k]
-            fa[k] = vw[k] * (segp[k] - segm[k]) * inv2h + pdv
-            fb[k] = pdv + qw[k]
-            fc[k] = pk * vw[k] * inv_mass
+            fak = vw[k] * (segp[k] - segm[k]) * inv2h + pdv
+            fbk = pdv + qw[k]
+            t = pk * vw[k] * inv_mass
+            fa[k] = fak
+            fb[k] = fbk
+            fc[k] = t
+            t = t * inv_ru
+            low = t < 1000.0
+            c0 = a0 if low else b0
+            c1 = a1 if low else b1
+            c2 = a2 if low else b2
+            c3 = a3 if low else b3
+            c4 = a4 if low else b4
+            cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
+            q = cv_u * inv_ru * fak + fbk
+            q0[k] = q
+            qf[k] = q
         for it in range(burn_iterations + 1):
-            for k in range(nw):
-                x = xb[k]
-                inv_r = 1.0 / (r_u + x * d_r)
-                t = fc[k] * inv_r
-                low = t < 1000.0
-                c0 = a0 if low else b0
-                c1 = a1 if low else b1
-                c2 = a2 if low else b2
-                c3 = a3 if low else b3
-                c4 = a4 if low else b4
-                d0 = e0 if low else f0
-                d1 = e1 if low else f1
-                d2 = e2 if low else f2
-                d3 = e3 if low else f3
-                d4 = e4 if low else f4
-                h0 = g0 if low else j0
-                h1 = g1 if low else j1
-                h2 = g2 if low else j2
-                h3 = g3 if low else j3
-                h4 = g4 if low else j4
-                h5 = g5 if low else j5
-                cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
-                dcv = d0 + t * (d1 + t * (d2 + t * (d3 + t * d4))) - d_r
-                du = t * (h0 + t * (h1 + t * (h2 + t * (h3 + t * h4)))) + h5 - du0 - d_r * t
-                kk = (cv_u + x * dcv) * inv_r
-                qf[k] = kk * fa[k] + fb[k] + mass * dxb[k] * (du - kk * t * d_r)
+            if it > 0:
+                # x = 0 and dx/dphi = 0 before the baseline imin_f of the pass before
+                ks = imin_f
+                for k in range(ks):
+                    qf[k] = q0[k]
+                qf_s, xb_s, dxb_s = qf[ks:], xb[ks:], dxb[ks:]
+                fa_s, fb_s, fc_s = fa[ks:], fb[ks:], fc[ks:]
+                for k in range(nw - ks):
+                    x = xb_s[k]
+                    inv_r = 1.0 / (r_u + x * d_r)
+                    t = fc_s[k] * inv_r
+                    low = t < 1000.0
+                    c0 = a0 if low else b0
+                    c1 = a1 if low else b1
+                    c2 = a2 if low else b2
+                    c3 = a3 if low else b3
+                    c4 = a4 if low else b4
+                    d0 = e0 if low else f0
+                    d1 = e1 if low else f1
+                    d2 = e2 if low else f2
+                    d3 = e3 if low else f3
+                    d4 = e4 if low else f4
+                    h0 = g0 if low else j0
+                    h1 = g1 if low else j1
+                    h2 = g2 if low else j2
+                    h3 = g3 if low else j3
+                    h4 = g4 if low else j4
+                    h5 = g5 if low else j5
+                    cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
+                    dcv = d0 + t * (d1 + t * (d2 + t * (d3 + t * d4))) - d_r
+                    du = t * (h0 + t * (h1 + t * (h2 + t * (h3 + t * h4)))) + h5 - du0 - d_r * t
+                    kk = (cv_u + x * dcv) * inv_r
+                    qf_s[k] = kk * fa_s[k] + fb_s[k] + mass * dxb_s[k] * (du - kk * t * d_r)
             _cumulative_trapezoid(qf, hh, cum_f)
             max_f, imax_f = _first_argmax(cum_f)
             min_f, imin_f = _windowed_first_argmin(cum_f, soc_start, imax_f)
