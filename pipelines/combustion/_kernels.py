@@ -595,9 +595,9 @@ def _one_cycle(
         # p^0.25 by two square roots, (w/w0)^0.8 = r r^-0.2 with r^-0.2 by Newton's method)
         k_cyc = wall_const * mass_r**0.55
         for k in range(nw):
-            pk = max(seg0[k], 1.0)
+            pk = _fmax(seg0[k], 1.0)
             pm = pmw[k] * p_ivc if p_mot_scaled else pmw[k]
-            r = 1.0 + comb_rel * max(pk - pm, 0.0)
+            r = 1.0 + comb_rel * _fmax(pk - pm, 0.0)
             hk = k_cyc * np.sqrt(np.sqrt(pk)) * vmw[k] * _pow08_newton(r)
             qw[k] = hk * areaw[k] * (pk * vw[k] * inv_mass_r - t_wall) * s_per_deg
         # (the range check in its own loop: a max() reduction in the loop above stops LLVM
@@ -608,9 +608,9 @@ def _one_cycle(
         r_max = 1.0 + comb_rel * d_max
         if r_max > 8.0:  # outside the range of the Newton start: the libm power there
             for k in range(nw):
-                pk = max(seg0[k], 1.0)
+                pk = _fmax(seg0[k], 1.0)
                 pm = pmw[k] * p_ivc if p_mot_scaled else pmw[k]
-                r = 1.0 + comb_rel * max(pk - pm, 0.0)
+                r = 1.0 + comb_rel * _fmax(pk - pm, 0.0)
                 if r > 8.0:
                     hk = k_cyc * np.sqrt(np.sqrt(pk)) * vmw[k] * r**0.8
                     qw[k] = hk * areaw[k] * (pk * vw[k] * inv_mass_r - t_wall) * s_per_deg
@@ -618,7 +618,7 @@ def _one_cycle(
             qg[k] = qn[k] + qw[k]
     elif wall == 2:  # Hohenberg, SAE 790825
         for k in range(nw):
-            pk = max(seg0[k], 1.0)
+            pk = _fmax(seg0[k], 1.0)
             ln_p = np.log(pk)
             ln_t = ln_p + lnvw[k] - ln_mass_r
             hk = wall_const * vpw[k] * np.exp(0.8 * (ln_p - 11.512925464970229) - 0.4 * ln_t)
@@ -740,8 +740,10 @@ def _one_cycle(
             inv_span = 1.0 / span_f if span_f != 0.0 else 0.0
             for k in range(imin_f):
                 xb[k] = 0.0
-            for k in range(imin_f, imax_f + 1):
-                xb[k] = min(max((cum_f[k] - min_f) * inv_span, 0.0), 1.0)
+            # (the clip by llvm.maxnum/minnum: numba's min/max stay scalar)
+            xb_s, cum_s = xb[imin_f : imax_f + 1], cum_f[imin_f : imax_f + 1]
+            for k in range(imax_f + 1 - imin_f):
+                xb_s[k] = _fmin(_fmax((cum_s[k] - min_f) * inv_span, 0.0), 1.0)
             for k in range(imax_f + 1, nw):
                 xb[k] = 1.0
             dxb[0] = (xb[1] - xb[0]) / h
