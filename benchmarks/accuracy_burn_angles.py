@@ -149,12 +149,17 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
             "lambda": r["lambda_analysis"], "source": r["lambda_analysis_source"],
         })  # fmt: skip
     frame = pl.DataFrame(out)
-    with pl.Config(tbl_rows=60, tbl_cols=20, float_precision=2):
+    with pl.Config(tbl_rows=60, tbl_cols=20, float_precision=2, tbl_width_chars=250):
         print(frame)
     num = frame.select(pl.exclude("measurement", "source", "lambda"))
     print(f"{frame.height} fired measurements; max |error|:")
-    with pl.Config(tbl_cols=20, float_precision=2):
+    with pl.Config(tbl_cols=20, float_precision=2, tbl_width_chars=200):
         print(num.select(pl.all().abs().max()))
+        print("SOC and ignition delay errors [deg], signed (late > 0): min, max")
+        print(frame.select(
+            [pl.concat_list(pl.col(c).min(), pl.col(c).max()).alias(c)
+             for c in ("dsoc", "dsoc_net", "dign_delay")]
+        ))  # fmt: skip
     if tmp is not None:
         tmp.cleanup()
 

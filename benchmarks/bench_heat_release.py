@@ -19,7 +19,8 @@ for:
   CA10/50/90, total heat (``combustion_metrics.cycle_metrics``, fused numba kernel);
 - the full analysis: Brunt gamma(T), Woschni wall heat, Butterworth zero-phase filter (same kernel);
 - the composition-aware full analysis (issue 14, the default): the fuel burn with the charge's
-  NASA caloric data, three passes on the burned fraction, Woschni, filter, beside the Eq. 17 net
+  NASA caloric data, ``burn_iterations`` + 1 passes on the burned fraction (2 by default, env
+  BURN_ITERATIONS), Woschni, filter, SOC by the rate threshold, beside the Eq. 17 net
   analysis (same kernel);
 - the plain multi-pass numpy reference (``cycle_metrics_reference``) for each, on a subset.
 The first two run with ``fuel_burn=False`` (the kernel as before issue 14).
@@ -173,6 +174,7 @@ def main(argv: list[str] | None = None) -> int:
           f"(goal: 50,000 cycles/s/core and within 5x)")  # fmt: skip
     print(f"composition-aware full analysis is {c / comp:.1f}x slower than the constant-gamma "
           f"metrics (goal: within 5x)")  # fmt: skip
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return 0
 
 

@@ -11,9 +11,19 @@ vectorised by LLVM through ``llvm.maxnum``/``llvm.minnum``), CA10/50/90 (:func:`
 of the net analysis and, with ``fuel_burn``, of the fuel burn (the first law with the charge's
 NASA caloric data, :func:`pipelines.combustion.heat_release.fuel_burn_rate_j_per_deg`, iterated
 ``burn_iterations`` times on the burned fraction), into one row of the output per cycle (the
-columns of :data:`pipelines.combustion.metrics.METRIC_COLUMNS`). Issue 14: the composition-aware
-analysis runs 6.8-7.5x the constant-gamma kernel's time on the benchmark's whole set (4,559-4,840
-vs 32,859-34,009 cycles/s/core, load 3.5; 4.7x on ``--cycles 40``; docs/benchmarks.md).
+columns of :data:`pipelines.combustion.metrics.METRIC_COLUMNS`). SOC is the rate threshold of
+:func:`_soc_rate_threshold` (issue 14), the cumulative minimum the baseline of the burn angles.
+
+Issue 14, speed of the composition-aware analysis against the constant-gamma kernel (interleaved
+runs of ``benchmarks/bench_heat_release.py``'s 150-cycle set, both paths in the same process,
+2026-12-22, load 5-7.5 on the 2 shared cores): 5.1-5.6x before, 3.7-4.0x after three changes
+that keep the results to 5e-13 relative: pass 0 of the fuel burn (x = 0, dx/dphi = 0) evaluates
+only the unburned charge's c_v (no division, no burned-gas or u polynomials) fused with the
+pass-invariant sums; later passes reuse pass 0's rate before the baseline of the pass before
+(x and dx/dphi are zero there) and compute only the rest; the burned-fraction clip and the
+wall-heat clamps use ``llvm.maxnum``/``llvm.minnum`` (numba's ``min``/``max`` kept the clip loop
+scalar: 12.4 -> 6.6 us per cycle for pass 1); and :data:`LANES` 16 instead of 32 (the filtered
+block, 16 x 3,000 samples, stays in L2 beside the cycle's sweeps; the filter itself runs as fast).
 
 :func:`_one_cycle` (about 180 lines) and :func:`_metrics_kernel` (about 80) stay whole: each sweep
 is a loop of its own, written so that LLVM vectorises it, over window slices and per-cycle
@@ -37,7 +47,8 @@ FloatArray = npt.NDArray[np.float64]
 
 LANES = 16
 """Cycles filtered together by the kernel (the recursive filter is latency-bound along the
-samples; independent cycles side by side fill the vector lanes)."""
+samples; independent cycles side by side fill the vector lanes: 16 lanes filter as fast as 32,
+8.5 against 8.1 us per cycle, 8 lanes take 12.5, and the smaller block stays in L2)."""
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy", inline="always")
