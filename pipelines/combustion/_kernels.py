@@ -36,6 +36,9 @@ sub-kernels has not been measured; it must keep these figures and the results to
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import cast
+
 import numba
 import numpy as np
 import numpy.typing as npt
@@ -276,8 +279,9 @@ def _llvm_binary_double(name: str):
     return intrinsic(impl)
 
 
-_fmax = _llvm_binary_double("llvm.maxnum.f64")
-_fmin = _llvm_binary_double("llvm.minnum.f64")
+# (cast: the checker sees the intrinsic's typing function, numba the call f(a, b))
+_fmax = cast("Callable[[float, float], float]", _llvm_binary_double("llvm.maxnum.f64"))
+_fmin = cast("Callable[[float, float], float]", _llvm_binary_double("llvm.minnum.f64"))
 
 BLOCK = 128
 """Samples per block of the first-argmax/argmin reductions (long enough that LLVM vectorises
