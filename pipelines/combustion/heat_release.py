@@ -112,7 +112,8 @@ class HeatReleaseConfig:
       (filtered) rate, of this fraction of the peak rate
       (:func:`pipelines.combustion.metrics.soc_from_rate_threshold_deg`), default 0.02: a
       Wiebe burn of shape 1.2 over 55 deg reaches it 0.39 deg after its start, the synthetic
-      bench's double Wiebe 0.14-0.31 deg (0.05: 0.92 and 0.4-0.5 deg), while the rate's residual
+      bench's double Wiebe 0.14-0.31 deg on its seven OPs analysed at the default lambda and
+      0.01-0.14 deg through the demo's pipeline (0.05: 0.92 and 0.4-0.5 deg), while the rate's residual
       before SOC is about 0.1 J/deg against peaks of 15-70 J/deg
       (``benchmarks/accuracy_burn_angles.py``). The cumulative minimum SOC it replaces was
       10-12 deg early on the forward models, where the fuel burn's cumulative is flat before SOC.
