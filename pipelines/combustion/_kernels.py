@@ -11,9 +11,19 @@ vectorised by LLVM through ``llvm.maxnum``/``llvm.minnum``), CA10/50/90 (:func:`
 of the net analysis and, with ``fuel_burn``, of the fuel burn (the first law with the charge's
 NASA caloric data, :func:`pipelines.combustion.heat_release.fuel_burn_rate_j_per_deg`, iterated
 ``burn_iterations`` times on the burned fraction), into one row of the output per cycle (the
-columns of :data:`pipelines.combustion.metrics.METRIC_COLUMNS`). Issue 14: the composition-aware
-analysis runs 6.8-7.5x the constant-gamma kernel's time on the benchmark's whole set (4,559-4,840
-vs 32,859-34,009 cycles/s/core, load 3.5; 4.7x on ``--cycles 40``; docs/benchmarks.md).
+columns of :data:`pipelines.combustion.metrics.METRIC_COLUMNS`). SOC is the rate threshold of
+:func:`_soc_rate_threshold` (issue 14), the cumulative minimum the baseline of the burn angles.
+
+Issue 14, speed of the composition-aware analysis against the constant-gamma kernel (interleaved
+runs of ``benchmarks/bench_heat_release.py``'s 150-cycle set, both paths in the same process,
+2026-12-22, load 5-7.5 on the 2 shared cores): 5.1-5.6x before, 3.7-4.0x after three changes
+that keep the results to 5e-13 relative: pass 0 of the fuel burn (x = 0, dx/dphi = 0) evaluates
+only the unburned charge's c_v (no division, no burned-gas or u polynomials) fused with the
+pass-invariant sums; later passes reuse pass 0's rate before the baseline of the pass before
+(x and dx/dphi are zero there) and compute only the rest; the burned-fraction clip and the
+wall-heat clamps use ``llvm.maxnum``/``llvm.minnum`` (numba's ``min``/``max`` kept the clip loop
+scalar: 12.4 -> 6.6 us per cycle for pass 1); and :data:`LANES` 16 instead of 32 (the filtered
+block, 16 x 3,000 samples, stays in L2 beside the cycle's sweeps; the filter itself runs as fast).
 
 :func:`_one_cycle` (about 180 lines) and :func:`_metrics_kernel` (about 80) stay whole: each sweep
 is a loop of its own, written so that LLVM vectorises it, over window slices and per-cycle
@@ -26,6 +36,9 @@ sub-kernels has not been measured; it must keep these figures and the results to
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import cast
+
 import numba
 import numpy as np
 import numpy.typing as npt
@@ -35,9 +48,10 @@ from numba.extending import intrinsic
 
 FloatArray = npt.NDArray[np.float64]
 
-LANES = 32
+LANES = 16
 """Cycles filtered together by the kernel (the recursive filter is latency-bound along the
-samples; independent cycles side by side fill the vector lanes)."""
+samples; independent cycles side by side fill the vector lanes: 16 lanes filter as fast as 32,
+8.5 against 8.1 us per cycle, 8 lanes take 12.5, and the smaller block stays in L2)."""
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy", inline="always")
@@ -174,6 +188,7 @@ def _metrics_kernel(
     r_b: float,
     burn_iterations: int,
     soc_start: int,
+    soc_fraction: float,
     out: FloatArray,
 ) -> None:
     # (nogil: the bench steps analyse several measurements at once in threads)
@@ -195,7 +210,7 @@ def _metrics_kernel(
     cum_f = np.empty(nw)
     xb = np.empty(nw)
     dxb = np.empty(nw)
-    f_scr = np.empty((3, nw))
+    f_scr = np.empty((4, nw))
     if do_filter:
         wrapped = np.empty((1 if inside else LANES, seg_len))
         blk = np.empty((seg_len, LANES))
@@ -225,7 +240,7 @@ def _metrics_kernel(
                 p[c], raw_v, seg_v, qn, qg, qw, cum_n, cum_g, v, dv, lnv, h, full, ig0, ig1, i0,
                 pad, do_filter, gamma_const, brunt, wall, p_mot_shape, p_mot_scaled, area, v_pow,
                 v_m055, t_ivc, t_wall, wall_const, c1sp, c2vd, s_per_deg, vd, phi0, legacy_gross,
-                fuel_burn, fb_coef, dh_ref, r_u, r_b, burn_iterations, soc_start, qf,
+                fuel_burn, fb_coef, dh_ref, r_u, r_b, burn_iterations, soc_start, soc_fraction, qf,
                 cum_f, xb, dxb, f_scr, out[c],
             )  # fmt: skip
 
@@ -264,8 +279,9 @@ def _llvm_binary_double(name: str):
     return intrinsic(impl)
 
 
-_fmax = _llvm_binary_double("llvm.maxnum.f64")
-_fmin = _llvm_binary_double("llvm.minnum.f64")
+# (cast: the checker sees the intrinsic's typing function, numba the call f(a, b))
+_fmax = cast("Callable[[float, float], float]", _llvm_binary_double("llvm.maxnum.f64"))
+_fmin = cast("Callable[[float, float], float]", _llvm_binary_double("llvm.minnum.f64"))
 
 BLOCK = 128
 """Samples per block of the first-argmax/argmin reductions (long enough that LLVM vectorises
@@ -414,6 +430,27 @@ def _windowed_first_argmin(cum: FloatArray, start: int, imax: int) -> tuple[floa
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _soc_rate_threshold(q: FloatArray, start: int, imax: int, imin: int, fraction: float) -> float:
+    """SOC as a fractional index into the window (NaN when the cumulative's maximum ``imax``
+    precedes the search start): the last upward crossing of ``fraction`` times the rate's first
+    maximum over q[start : imax + 1] before that peak, linearly interpolated; ``imin`` (the
+    cumulative minimum) when the peak is not positive or the rate stays above the threshold back
+    to ``start`` (as :func:`pipelines.combustion.metrics.soc_from_rate_threshold_deg`)."""
+    if imax < start:
+        return np.nan
+    qpk, k = _first_argmax(q[start : imax + 1])
+    if not qpk > 0.0:
+        return float(imin)
+    thr = fraction * qpk
+    k += start
+    while k > start and q[k - 1] >= thr:
+        k -= 1
+    if k == start:
+        return float(imin)
+    return k - 1 + (thr - q[k - 1]) / (q[k] - q[k - 1])
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _burn_angles(
     cum: FloatArray,
     imin: int,
@@ -484,6 +521,7 @@ def _one_cycle(
     r_b: float,
     burn_iterations: int,
     soc_start: int,
+    soc_fraction: float,
     qf: FloatArray,
     cum_f: FloatArray,
     xb: FloatArray,
@@ -572,9 +610,9 @@ def _one_cycle(
         # p^0.25 by two square roots, (w/w0)^0.8 = r r^-0.2 with r^-0.2 by Newton's method)
         k_cyc = wall_const * mass_r**0.55
         for k in range(nw):
-            pk = max(seg0[k], 1.0)
+            pk = _fmax(seg0[k], 1.0)
             pm = pmw[k] * p_ivc if p_mot_scaled else pmw[k]
-            r = 1.0 + comb_rel * max(pk - pm, 0.0)
+            r = 1.0 + comb_rel * _fmax(pk - pm, 0.0)
             hk = k_cyc * np.sqrt(np.sqrt(pk)) * vmw[k] * _pow08_newton(r)
             qw[k] = hk * areaw[k] * (pk * vw[k] * inv_mass_r - t_wall) * s_per_deg
         # (the range check in its own loop: a max() reduction in the loop above stops LLVM
@@ -585,9 +623,9 @@ def _one_cycle(
         r_max = 1.0 + comb_rel * d_max
         if r_max > 8.0:  # outside the range of the Newton start: the libm power there
             for k in range(nw):
-                pk = max(seg0[k], 1.0)
+                pk = _fmax(seg0[k], 1.0)
                 pm = pmw[k] * p_ivc if p_mot_scaled else pmw[k]
-                r = 1.0 + comb_rel * max(pk - pm, 0.0)
+                r = 1.0 + comb_rel * _fmax(pk - pm, 0.0)
                 if r > 8.0:
                     hk = k_cyc * np.sqrt(np.sqrt(pk)) * vmw[k] * r**0.8
                     qw[k] = hk * areaw[k] * (pk * vw[k] * inv_mass_r - t_wall) * s_per_deg
@@ -595,7 +633,7 @@ def _one_cycle(
             qg[k] = qn[k] + qw[k]
     elif wall == 2:  # Hohenberg, SAE 790825
         for k in range(nw):
-            pk = max(seg0[k], 1.0)
+            pk = _fmax(seg0[k], 1.0)
             ln_p = np.log(pk)
             ln_t = ln_p + lnvw[k] - ln_mass_r
             hk = wall_const * vpw[k] * np.exp(0.8 * (ln_p - 11.512925464970229) - 0.4 * ln_t)
@@ -624,7 +662,7 @@ def _one_cycle(
         qpk_raw = qpk
     ca = np.empty(3)
     _burn_angles(cum_n, imin_n, imax_n, min_n, max_n - min_n, i0, h, phi0, ca)
-    o[17] = phi0 + (i0 + imin_n) * h
+    o[17] = phi0 + (i0 + _soc_rate_threshold(qn, soc_start, imax_n, imin_n, soc_fraction)) * h
     o[18] = ca[0]
     o[19] = ca[1]
     o[20] = ca[2]
@@ -636,9 +674,6 @@ def _one_cycle(
         # fraction (pipelines.combustion.heat_release.fuel_burn_rate_j_per_deg)
         d_r = r_b - r_u
         mass = mass_r / r_u
-        for k in range(nw):
-            xb[k] = 0.0
-            dxb[k] = 0.0
         max_f, imax_f, min_f, imin_f = 0.0, 0, 0.0, 0
         # the coefficients of both NASA ranges as scalars: a select per coefficient keeps the
         # sweep vectorised (gas_properties.ChargeProperties.difference_arrays)
@@ -651,41 +686,66 @@ def _one_cycle(
         j0, j1, j2, j3, j4, j5 = hi_c[10], hi_c[11], hi_c[12], hi_c[13], hi_c[14], hi_c[15]
         du0 = dh_ref - d_r * 298.15
         inv_mass = 1.0 / mass
-        # what does not change between the passes: V dp + p dV, p dV + the wall heat, p V / m
-        fa, fb, fc = f_scr[0], f_scr[1], f_scr[2]
+        inv_ru = 1.0 / r_u
+        # what does not change between the passes: V dp + p dV, p dV + the wall heat, p V / m;
+        # pass 0 (x = 0, dx/dphi = 0: the unburned charge alone) needs only c_v of the unburned
+        # charge, its rate q0 is kept: later passes reuse it before the SOC baseline of the pass
+        # before (x and dx/dphi are zero there), and compute the rest
+        fa, fb, fc, q0 = f_scr[0], f_scr[1], f_scr[2], f_scr[3]
         for k in range(nw):
             pk = seg0[k]
             pdv = pk * dvw[k]
-            fa[k] = vw[k] * (segp[k] - segm[k]) * inv2h + pdv
-            fb[k] = pdv + qw[k]
-            fc[k] = pk * vw[k] * inv_mass
+            fak = vw[k] * (segp[k] - segm[k]) * inv2h + pdv
+            fbk = pdv + qw[k]
+            t = pk * vw[k] * inv_mass
+            fa[k] = fak
+            fb[k] = fbk
+            fc[k] = t
+            t = t * inv_ru
+            low = t < 1000.0
+            c0 = a0 if low else b0
+            c1 = a1 if low else b1
+            c2 = a2 if low else b2
+            c3 = a3 if low else b3
+            c4 = a4 if low else b4
+            cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
+            q = cv_u * inv_ru * fak + fbk
+            q0[k] = q
+            qf[k] = q
         for it in range(burn_iterations + 1):
-            for k in range(nw):
-                x = xb[k]
-                inv_r = 1.0 / (r_u + x * d_r)
-                t = fc[k] * inv_r
-                low = t < 1000.0
-                c0 = a0 if low else b0
-                c1 = a1 if low else b1
-                c2 = a2 if low else b2
-                c3 = a3 if low else b3
-                c4 = a4 if low else b4
-                d0 = e0 if low else f0
-                d1 = e1 if low else f1
-                d2 = e2 if low else f2
-                d3 = e3 if low else f3
-                d4 = e4 if low else f4
-                h0 = g0 if low else j0
-                h1 = g1 if low else j1
-                h2 = g2 if low else j2
-                h3 = g3 if low else j3
-                h4 = g4 if low else j4
-                h5 = g5 if low else j5
-                cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
-                dcv = d0 + t * (d1 + t * (d2 + t * (d3 + t * d4))) - d_r
-                du = t * (h0 + t * (h1 + t * (h2 + t * (h3 + t * h4)))) + h5 - du0 - d_r * t
-                kk = (cv_u + x * dcv) * inv_r
-                qf[k] = kk * fa[k] + fb[k] + mass * dxb[k] * (du - kk * t * d_r)
+            if it > 0:
+                # x = 0 and dx/dphi = 0 before the baseline imin_f of the pass before
+                ks = imin_f
+                for k in range(ks):
+                    qf[k] = q0[k]
+                qf_s, xb_s, dxb_s = qf[ks:], xb[ks:], dxb[ks:]
+                fa_s, fb_s, fc_s = fa[ks:], fb[ks:], fc[ks:]
+                for k in range(nw - ks):
+                    x = xb_s[k]
+                    inv_r = 1.0 / (r_u + x * d_r)
+                    t = fc_s[k] * inv_r
+                    low = t < 1000.0
+                    c0 = a0 if low else b0
+                    c1 = a1 if low else b1
+                    c2 = a2 if low else b2
+                    c3 = a3 if low else b3
+                    c4 = a4 if low else b4
+                    d0 = e0 if low else f0
+                    d1 = e1 if low else f1
+                    d2 = e2 if low else f2
+                    d3 = e3 if low else f3
+                    d4 = e4 if low else f4
+                    h0 = g0 if low else j0
+                    h1 = g1 if low else j1
+                    h2 = g2 if low else j2
+                    h3 = g3 if low else j3
+                    h4 = g4 if low else j4
+                    h5 = g5 if low else j5
+                    cv_u = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - r_u
+                    dcv = d0 + t * (d1 + t * (d2 + t * (d3 + t * d4))) - d_r
+                    du = t * (h0 + t * (h1 + t * (h2 + t * (h3 + t * h4)))) + h5 - du0 - d_r * t
+                    kk = (cv_u + x * dcv) * inv_r
+                    qf_s[k] = kk * fa_s[k] + fb_s[k] + mass * dxb_s[k] * (du - kk * t * d_r)
             _cumulative_trapezoid(qf, hh, cum_f)
             max_f, imax_f = _first_argmax(cum_f)
             min_f, imin_f = _windowed_first_argmin(cum_f, soc_start, imax_f)
@@ -695,8 +755,10 @@ def _one_cycle(
             inv_span = 1.0 / span_f if span_f != 0.0 else 0.0
             for k in range(imin_f):
                 xb[k] = 0.0
-            for k in range(imin_f, imax_f + 1):
-                xb[k] = min(max((cum_f[k] - min_f) * inv_span, 0.0), 1.0)
+            # (the clip by llvm.maxnum/minnum: numba's min/max stay scalar)
+            xb_s, cum_s = xb[imin_f : imax_f + 1], cum_f[imin_f : imax_f + 1]
+            for k in range(imax_f + 1 - imin_f):
+                xb_s[k] = _fmin(_fmax((cum_s[k] - min_f) * inv_span, 0.0), 1.0)
             for k in range(imax_f + 1, nw):
                 xb[k] = 1.0
             dxb[0] = (xb[1] - xb[0]) / h
@@ -704,7 +766,7 @@ def _one_cycle(
             for k in range(1, nw - 1):
                 dxb[k] = (xb[k + 1] - xb[k - 1]) * inv2h
         _burn_angles(cum_f, imin_f, imax_f, min_f, max_f - min_f, i0, h, phi0, ca)
-        o[10] = phi0 + (i0 + imin_f) * h
+        o[10] = phi0 + (i0 + _soc_rate_threshold(qf, soc_start, imax_f, imin_f, soc_fraction)) * h
         o[15] = max_f - min_f
     else:
         _burn_angles(cum_b, imin_g, imax_g, min_g, max_g - min_g, i0, h, phi0, ca)

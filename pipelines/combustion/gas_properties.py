@@ -402,21 +402,3 @@ def measurement_charge(
                 diesel_g_per_s, gas_g_per_s, DIESEL, fuel_properties(gas, gas_composition)
             )
     return charge_properties(lam, fuel.h_to_c, fuel.o_to_c, residual_fraction), source
-
-
-def trapped_state_from_air_flow(
-    air_g_per_s: float,
-    speed_rpm: float,
-    cylinders: int,
-    pressure_ivc_pa: float,
-    volume_ivc_m3: float,
-    charge: ChargeProperties,
-) -> tuple[float, float]:
-    """Trapped mass [kg] and IVC temperature [K] from the logged air flow: the air per cylinder
-    and cycle m_a = m_dot_air / (n_cyl N / 120) (four-stroke), the trapped charge
-    m = m_a / (1 - x_r), and T_ivc = p_ivc V_ivc / (m R_unburned) (ideal gas at IVC)."""
-    if not (air_g_per_s > 0 and speed_rpm > 0 and cylinders > 0):
-        raise ValueError("air flow, speed and cylinders must be positive")
-    m_air = air_g_per_s * 1e-3 / (cylinders * speed_rpm / 120.0)
-    mass = m_air / (1.0 - charge.residual_fraction)
-    return mass, pressure_ivc_pa * volume_ivc_m3 / (mass * charge.unburned.gas_constant_j_per_kgk)

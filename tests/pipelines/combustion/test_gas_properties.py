@@ -87,11 +87,3 @@ def test_measurement_charge_burns_the_blend_of_the_measured_flows() -> None:
     assert ch.h_to_c == pytest.approx(blend.h_to_c) and ch.h_to_c > DIESEL.h_to_c
     ch_d, src_d = gp.measurement_charge()
     assert (ch_d.h_to_c, ch_d.air_ratio, src_d) == (DIESEL.h_to_c, gp.DEFAULT_LAMBDA, "default")
-
-
-def test_trapped_state_from_the_air_flow_by_hand() -> None:
-    ch = gp.charge_properties(2.0, 1.8, residual_fraction=0.04)
-    # 20 g/s into 4 cylinders at 2400 rpm: 20e-3 / 80 = 0.25 g of air per cylinder and cycle
-    mass, t_ivc = gp.trapped_state_from_air_flow(20.0, 2400.0, 4, 1.5e5, 5.0e-4, ch)
-    assert mass == pytest.approx(0.25e-3 / 0.96)
-    assert t_ivc == pytest.approx(1.5e5 * 5.0e-4 / (mass * ch.unburned.gas_constant_j_per_kgk))
