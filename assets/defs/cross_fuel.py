@@ -11,8 +11,9 @@ from upath import UPath
 from assets.figures import (
     apply_figure_settings,
     cycle_figures_enabled,
+    figure_metadata,
     markdown_table,
-    save_figure,
+    refresh_report_figures,
 )
 from assets.resources import CyclebenchSettings
 from assets.storage import views as warehouse_views
@@ -35,6 +36,7 @@ from pipelines.exhaust.uncertainty import (
 )
 from pipelines.ordering import op_order
 from pipelines.report import document as report
+from pipelines.report.figure_cache import FigureSpec
 
 GROUP = "cross_fuel"
 PER_MEASUREMENT = ["emissions", "substitution_ratio", "combustion_metrics", "heat_release"]
@@ -187,31 +189,41 @@ def rejected_measurements(
     return frame
 
 
-def figure_10_by_op(heat_release: pl.DataFrame, campaign: str) -> dict[str, bytes]:
-    """Paper Fig. 10 for every OP: pressure, NHRR and the fuel burn's (gross) rate against crank
-    angle, one curve per fuel and the motored trace recorded nearest the OP's speed."""
+def figure_10_specs(heat_release: pl.DataFrame, campaign: str) -> list[FigureSpec]:
+    """Paper Fig. 10 for every OP, to draw: pressure, NHRR and the fuel burn's (gross) rate
+    against crank angle, one curve per fuel and the motored trace recorded nearest the OP's speed."""
     from pipelines.report.figures_combustion import nearest_motored_trace, plot_pressure_and_hrr
 
     fired = heat_release.filter(pl.col("mode") == "fired")
     motored = heat_release.filter(pl.col("mode") == "motored")
-    out = {}
+    out = []
     for op in op_order(fired["op"].unique().to_list()):
         curves = fired.filter(pl.col("op") == op)
         if motored.height:
             trace = nearest_motored_trace(motored, float(curves["speed_rpm"][0]), op)
             curves = pl.concat([curves, trace], how="diagonal_relaxed")
-        out[f"fig10_{op}"] = plot_pressure_and_hrr(
-            curves,
-            op,
-            crank_range_deg=FIG10_CRANK_RANGE_DEG,
-            title=f"Fig. 10: pressure, net and gross HRR at {op} ({campaign})",
+        out.append(
+            FigureSpec(
+                f"fig10_{op}",
+                plot_pressure_and_hrr,
+                (curves, op),
+                {
+                    "crank_range_deg": FIG10_CRANK_RANGE_DEG,
+                    "title": f"Fig. 10: pressure, net and gross HRR at {op} ({campaign})",
+                },
+            )
         )
     return out
 
 
-def cycle_figures_by_measurement(con: duckdb.DuckDBPyConnection, campaign: str) -> dict[str, bytes]:
-    """Per fired measurement: its return map of IMEP and histograms of IMEP, pmax and CA50 over
-    its cycles (:func:`pipelines.report.figures_combustion.plot_cycle_statistics`)."""
+def figure_10_by_op(heat_release: pl.DataFrame, campaign: str) -> dict[str, bytes]:
+    """:func:`figure_10_specs`, drawn."""
+    return {s.name: f for s in figure_10_specs(heat_release, campaign) for f in s.render().values()}
+
+
+def cycle_figure_specs(con: duckdb.DuckDBPyConnection, campaign: str) -> list[FigureSpec]:
+    """Per fired measurement, to draw: its return map of IMEP and histograms of IMEP, pmax and
+    CA50 over its cycles (:func:`pipelines.report.figures_combustion.plot_cycle_statistics`)."""
     from pipelines.report.figures_combustion import plot_cycle_statistics
 
     cols = ", ".join(("measurement", "cycle", "imep_net_bar", "pmax_bar", "ca50_deg"))
@@ -222,13 +234,23 @@ def cycle_figures_by_measurement(con: duckdb.DuckDBPyConnection, campaign: str) 
         "WHERE campaign = $campaign AND mode = 'fired' ORDER BY measurement, cycle",
         params={"campaign": campaign},
     ).pl()
-    out = {}
+    out = []
     for (name,), part in frame.group_by(["measurement"], maintain_order=True):
         if part.height >= 2:
-            out[f"cycles_{name}"] = plot_cycle_statistics(
-                part, title=f"Cycle-to-cycle variation: {name} ({campaign})"
+            out.append(
+                FigureSpec(
+                    f"cycles_{name}",
+                    plot_cycle_statistics,
+                    (part,),
+                    {"title": f"Cycle-to-cycle variation: {name} ({campaign})"},
+                )
             )
     return out
+
+
+def cycle_figures_by_measurement(con: duckdb.DuckDBPyConnection, campaign: str) -> dict[str, bytes]:
+    """:func:`cycle_figure_specs`, drawn."""
+    return {s.name: s.render()[s.name] for s in cycle_figure_specs(con, campaign)}
 
 
 REPORT_VIEWS = (
@@ -323,13 +345,9 @@ def campaign_report(
             if "op_selection_error" in views["artefacts"]
             else None
         )
-        op_selection_png = None
-        if op_selection is not None and op_selection.height:
-            from pipelines.report.figures_cycle import plot_op_selection_error
-
-            op_selection_png = plot_op_selection_error(op_selection)
         tables = {view: ByCampaign(con, view) for view in REPORT_VIEWS}
-        for campaign in campaigns:
+        specs: dict[str, list[FigureSpec]] = {}
+        for campaign in campaigns:  # what each figure draws, read first; drawn below if changed
             emissions = tables["emissions_by_op_and_fuel"].rows(campaign)
             sr = tables["substitution_ratio"].rows(campaign)
             hr = (
@@ -337,22 +355,44 @@ def campaign_report(
                 if {"heat_release", "combustion_metrics"} <= set(views["artefacts"])
                 else None
             )
-            figures: dict[str, bytes] = {}
+            todo: list[FigureSpec] = []
             if emissions is not None and emissions.height:
-                figures.update(plots_emissions.plot_figures_11_to_14(emissions, campaign))
+                todo.append(
+                    FigureSpec(
+                        "figs11_14", plots_emissions.plot_figures_11_to_14, (emissions, campaign)
+                    )
+                )
             if sr is not None and sr.height:
-                figures["sr_measured_vs_nominal"] = plots_emissions.plot_sr_measured_vs_nominal(
-                    sr, f"SR measured vs nominal ({campaign})"
+                todo.append(
+                    FigureSpec(
+                        "sr_measured_vs_nominal",
+                        plots_emissions.plot_sr_measured_vs_nominal,
+                        (sr, f"SR measured vs nominal ({campaign})"),
+                    )
                 )
             if hr is not None and hr.height:
                 try:
-                    figures.update(figure_10_by_op(hr, campaign))
+                    todo.extend(figure_10_specs(hr, campaign))
                 except ImportError as exc:
                     context.log.warning(f"Fig. 10 not drawn: {exc}")
-            if op_selection_png is not None:
-                figures["fig_op_selection_error"] = op_selection_png
+            if op_selection is not None and op_selection.height:
+                from pipelines.report.figures_cycle import plot_op_selection_error
+
+                todo.append(
+                    FigureSpec("fig_op_selection_error", plot_op_selection_error, (op_selection,))
+                )
             if "combustion_metrics_per_cycle" in views["artefacts"] and cycle_figures_enabled():
-                figures.update(cycle_figures_by_measurement(con, campaign))
+                todo.extend(cycle_figure_specs(con, campaign))
+            specs[campaign] = todo
+        refreshed = refresh_report_figures(
+            settings.warehouse,
+            specs,
+            workers=settings.measurement_workers,
+            log=context.log.info,
+        )
+        for campaign in campaigns:
+            emissions = tables["emissions_by_op_and_fuel"].rows(campaign)
+            figures = refreshed.figures[campaign]
             names = {key: f"{key}.png" for key in figures}
             blocks = report.campaign_report_blocks(
                 campaign,
@@ -372,19 +412,17 @@ def campaign_report(
                 figure_formats=report.figure_formats_of(figures.values()),
             )
             folder = UPath(settings.warehouse) / "reports" / campaign
-            written = write_files_atomic(
+            written = write_files_atomic(  # the figures are written (or kept) already
                 folder,
-                report.report_files(
-                    blocks,
-                    figures_png={names[k]: png for k, png in figures.items()},
-                    title=f"cyclebench campaign report: {campaign}",
-                ),
+                report.report_files(blocks, title=f"cyclebench campaign report: {campaign}"),
             )
             for key, png in figures.items():
-                meta |= save_figure(settings.warehouse, f"{campaign}_{key}", png)
+                meta |= figure_metadata(settings.warehouse, f"{campaign}_{key}", png)
             md = written["report.md"]
             rows.append({"campaign": campaign, "report_path": str(md), "figures": len(figures)})
             meta[f"report_{campaign}"] = dg.MetadataValue.path(str(md))
+        meta["figures_drawn"] = dg.MetadataValue.int(len(refreshed.drawn))
+        meta["figures_kept"] = dg.MetadataValue.int(len(refreshed.kept))
     finally:
         con.close()
     context.add_output_metadata(meta)

@@ -1,0 +1,263 @@
+"""Figures drawn only when what they show changed: each figure of the campaign report is a
+:class:`FigureSpec` (the plot function and the exact arguments it draws from), keyed by
+:func:`figure_key`, a SHA-256 of
+
+- the arguments' content (a frame's every value, column name and dtype, as Arrow IPC bytes),
+- the figure settings in :data:`pipelines.report.figures_cycle.STYLE` (dpi, formats, sizes...),
+- :func:`code_version`: the source of the figure modules and the versions of the libraries that
+  draw and encode (matplotlib, numpy, polars, Pillow), so a changed plot function or library
+  redraws every figure.
+
+Two specs with the same key draw the same bytes (the figures carry no date:
+:func:`pipelines.report.figures_cycle.figure_png`), so a figure whose key is unchanged can be
+kept as it is on disk; the storage side (``assets/figures.py``) keeps the keys in a manifest beside
+the figures. :func:`draw_specs` draws the others, on up to ``workers`` processes: the caller's
+process draws at once while the helper processes (``python -m pipelines.report.figure_cache``,
+fresh interpreters: nothing of the caller is forked or re-run) start, and draws whatever they have
+not taken yet.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.metadata
+import io
+import os
+import pickle
+import struct
+import subprocess
+import sys
+import threading
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import polars as pl
+
+CACHE_FORMAT = "cyclebench-figure-key/1"
+"""Changes when the key's recipe changes (every figure then redraws once)."""
+
+FIGURE_MODULES = (
+    "pipelines.ordering",
+    "pipelines.report.figure_cache",
+    "pipelines.report.figures_cycle",
+    "pipelines.report.figures_combustion",
+    "pipelines.report.figures_emissions",
+)
+"""The code a figure's pixels depend on; any edit in these redraws every figure."""
+
+DRAWING_LIBRARIES = ("matplotlib", "numpy", "polars", "pillow", "fonttools")
+
+
+@lru_cache(maxsize=1)
+def code_version() -> str:
+    """SHA-256 over the source of :data:`FIGURE_MODULES` and the versions of
+    :data:`DRAWING_LIBRARIES`."""
+    h = hashlib.sha256(CACHE_FORMAT.encode())
+    for name in FIGURE_MODULES:
+        module = importlib.import_module(name)
+        h.update(name.encode())
+        with open(str(module.__file__), "rb") as source:
+            h.update(source.read())
+    for lib in DRAWING_LIBRARIES:
+        try:
+            version = importlib.metadata.version(lib)
+        except importlib.metadata.PackageNotFoundError:
+            version = "-"
+        h.update(f"{lib}={version};".encode())
+    return h.hexdigest()
+
+
+def _feed(h: Any, obj: object) -> None:
+    """Feed an unambiguous encoding of ``obj`` (frames, arrays, scalars, containers) into ``h``;
+    anything else is a ``TypeError`` (an argument the key cannot see must not be cached)."""
+    if isinstance(obj, pl.DataFrame):
+        buf = io.BytesIO()
+        obj.rechunk().write_ipc(buf, compression="uncompressed")
+        data = buf.getvalue()
+        h.update(b"F%d:" % len(data))
+        h.update(data)
+    elif isinstance(obj, np.ndarray):
+        data = np.ascontiguousarray(obj).tobytes()
+        h.update(f"A{obj.dtype.str}{obj.shape}:{len(data)}:".encode())
+        h.update(data)
+    elif obj is None or isinstance(obj, (bool, int, float, str)):
+        text = repr(obj)
+        h.update(f"S{type(obj).__name__}{len(text)}:{text}".encode())
+    elif isinstance(obj, (tuple, list)):
+        h.update(f"L{len(obj)}[".encode())
+        for item in obj:
+            _feed(h, item)
+        h.update(b"]")
+    elif isinstance(obj, Mapping):
+        h.update(f"M{len(obj)}{{".encode())
+        for k in sorted(obj, key=str):
+            _feed(h, str(k))
+            _feed(h, obj[k])
+        h.update(b"}")
+    else:
+        raise TypeError(f"figure input of type {type(obj).__name__} cannot be keyed")
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure (or a family drawn by one call, e.g. Figs. 11-14) before it is drawn.
+
+    ``name``: the figure's key in the report (``fig10_p1``); for a ``draw`` that returns a dict of
+    figures, the family's name (their own names come from ``draw``). ``draw`` must be a
+    module-level function (it is sent to helper processes) of ``args``/``kwargs`` alone."""
+
+    name: str
+    draw: Callable[..., Any]
+    args: tuple[Any, ...] = ()
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def render(self) -> dict[str, bytes]:
+        """Draw: ``{figure name: rendered figure}``."""
+        out = self.draw(*self.args, **self.kwargs)
+        return dict(out) if isinstance(out, dict) else {self.name: out}
+
+
+def figure_key(spec: FigureSpec, style: Mapping[str, Any]) -> str:
+    """SHA-256 (hex) of what ``spec`` draws: its function, its arguments' content, the figure
+    settings ``style`` and :func:`code_version`."""
+    h = hashlib.sha256(code_version().encode())
+    _feed(h, f"{spec.draw.__module__}.{spec.draw.__qualname__}")
+    _feed(h, spec.name)
+    _feed(h, list(spec.args))
+    _feed(h, spec.kwargs)
+    _feed(h, dict(style))
+    return h.hexdigest()
+
+
+def _render_with_style(
+    style: dict[str, Any], spec: FigureSpec
+) -> dict[str, tuple[bytes, dict[str, bytes]]]:
+    """Draw with the caller's figure settings (plain bytes back, as a helper sends them)."""
+    from pipelines.report.figures_cycle import STYLE
+
+    STYLE.clear()
+    STYLE.update(style)
+    return {k: (bytes(v), dict(getattr(v, "formats", {}))) for k, v in spec.render().items()}
+
+
+def _send(stream: Any, obj: object) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack(">Q", len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _receive(stream: Any) -> Any:
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError("figure helper closed its pipe")
+    (size,) = struct.unpack(">Q", head)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError("figure helper closed its pipe")
+    return pickle.loads(data)
+
+
+def helper_main() -> None:
+    """A figure helper process (``python -m pipelines.report.figure_cache``): reads
+    ``(style, spec)`` tasks from stdin until ``None``, answers each with its figures or the error
+    text. A plain module started by :func:`draw_specs`, so nothing of the caller's ``__main__``
+    runs again in it (as multiprocessing's spawn would)."""
+    for name in FIGURE_MODULES:  # the imports, before the first task
+        importlib.import_module(name)
+
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # a stray print must not corrupt the pipe
+    while (task := _receive(stdin)) is not None:
+        try:
+            answer: object = ("ok", _render_with_style(*task))
+        except Exception as exc:  # the caller draws it again and raises it there
+            answer = ("error", f"{type(exc).__name__}: {exc}")
+        _send(stdout, answer)
+
+
+class _Helper(threading.Thread):
+    """Feeds one helper process from the shared queue's front until it is empty."""
+
+    def __init__(self, work: deque[int], lock: threading.Lock, run: Callable[[int], object]):
+        super().__init__(daemon=True)
+        self.work, self.lock, self.run_task = work, lock, run
+
+    def run(self) -> None:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+        try:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "pipelines.report.figure_cache"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                env=env,
+            )
+        except OSError:
+            return  # no helper: the caller draws everything
+        try:
+            while True:
+                with self.lock:
+                    if not self.work:
+                        break
+                    i = self.work.popleft()
+                if not self.run_task(i, proc):  # type: ignore[call-arg]
+                    break
+        finally:
+            try:
+                _send(proc.stdin, None)
+                proc.stdin.close()  # type: ignore[union-attr]
+            except (OSError, ValueError):
+                pass
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def draw_specs(specs: Sequence[FigureSpec], workers: int = 1) -> list[dict[str, bytes]]:
+    """Draw every spec, in order; ``workers`` > 1 draws on that many processes at once: the
+    caller's, which starts drawing at once from the end of the list, and ``workers - 1`` helper
+    processes that take specs from the front once they have started. Same bytes either way: a
+    helper draws with the caller's :data:`~pipelines.report.figures_cycle.STYLE`. A spec a helper
+    could not draw (an error, a helper that died) is drawn by the caller, which raises its error."""
+    from pipelines.report.figures_cycle import STYLE, RenderedFigure
+
+    helpers = min(max(workers, 1) - 1, len(specs) // 2)
+    if helpers < 1 or len(specs) < 3:  # a helper's start (~1-2 s) would not pay off
+        return [s.render() for s in specs]
+    style = dict(STYLE)
+    results: list[dict[str, bytes] | None] = [None] * len(specs)
+    work, lock = deque(range(len(specs))), threading.Lock()
+
+    def on_helper(i: int, proc: subprocess.Popen) -> bool:
+        try:
+            _send(proc.stdin, (style, specs[i]))
+            status, answer = _receive(proc.stdout)
+        except (OSError, EOFError, pickle.PickleError):
+            return False  # the caller draws what is left
+        if status == "ok":
+            results[i] = {k: RenderedFigure(png, fmts) for k, (png, fmts) in answer.items()}
+        return True
+
+    threads = [_Helper(work, lock, on_helper) for _ in range(helpers)]  # type: ignore[arg-type]
+    for t in threads:
+        t.start()
+    while True:
+        with lock:
+            if not work:
+                break
+            i = work.pop()
+        results[i] = specs[i].render()
+    for t in threads:
+        t.join()
+    return [r if r is not None else s.render() for r, s in zip(results, specs, strict=True)]
+
+
+if __name__ == "__main__":
+    helper_main()
