@@ -33,7 +33,7 @@ def apply_figure_settings() -> None:
     """Set the figures' dpi and formats from ``CYCLEBENCH_FIGURE_DPI`` and
     ``CYCLEBENCH_FIGURE_FORMATS`` (comma-separated, of png, svg, pdf); unset: 300 dpi, all
     three. A bad value is a one-line ``ValueError`` naming the variable."""
-    from pipelines.report.figures_cycle import FIGURE_FORMATS, configure_figures
+    from pipelines.report.figure_style import FIGURE_FORMATS, configure_figures
 
     dpi_text = value("CYCLEBENCH_FIGURE_DPI")
     formats_text = value("CYCLEBENCH_FIGURE_FORMATS")
@@ -158,7 +158,7 @@ def refresh_report_figures(
     makes any more, and write each campaign's manifest last (a run stopped half-way leaves the old
     keys, which no longer match: those figures draw again)."""
     from pipelines.report.figure_cache import CACHE_FORMAT, draw_specs, figure_key
-    from pipelines.report.figures_cycle import STYLE, RenderedFigure
+    from pipelines.report.figure_style import STYLE, RenderedFigure
 
     root = UPath(warehouse)
     style = dict(STYLE)
@@ -188,9 +188,9 @@ def refresh_report_figures(
             name = spec.name  # type: ignore[attr-defined]
             if kept is not None:
                 for fig_name, sizes in kept.items():
-                    formats = {
+                    formats = {  # in the order a drawn figure has them (the report lists them)
                         ext: (report_dir / f"{fig_name}.{ext}").read_bytes()
-                        for ext in sizes
+                        for ext in sorted(sizes, key=_format_order(style))
                         if ext != "png"
                     }
                     png = (report_dir / f"{fig_name}.png").read_bytes()
@@ -237,6 +237,11 @@ def refresh_report_figures(
             f"{workers} worker(s)), {len(out.kept)} kept unchanged, {len(out.removed)} files removed"
         )
     return out
+
+
+def _format_order(style: Mapping[str, object]) -> Callable[[str], int]:
+    order = [str(f) for f in style.get("formats", ())]  # type: ignore[union-attr]
+    return lambda ext: order.index(ext) if ext in order else len(order)
 
 
 def _figure_files(records: Mapping[str, object]) -> dict[str, dict]:

@@ -37,9 +37,13 @@ from pipelines.exhaust.uncertainty import (
 from pipelines.ordering import op_order
 from pipelines.report import document as report
 from pipelines.report.figure_cache import FigureSpec
+from pipelines.report.figure_inputs import nearest_motored_trace
 
 GROUP = "cross_fuel"
 PER_MEASUREMENT = ["emissions", "substitution_ratio", "combustion_metrics", "heat_release"]
+PLOTS = "pipelines.report.figures"
+"""The plot modules (``..._cycle``, ``_combustion``, ``_emissions``): named, imported by the runs
+that draw (matplotlib)."""
 FIG10_CRANK_RANGE_DEG = (-40.0, 80.0)
 """Crank-angle window of Fig. 10 (:func:`pipelines.report.figures_combustion.plot_pressure_and_hrr`)."""
 
@@ -192,8 +196,6 @@ def rejected_measurements(
 def figure_10_specs(heat_release: pl.DataFrame, campaign: str) -> list[FigureSpec]:
     """Paper Fig. 10 for every OP, to draw: pressure, NHRR and the fuel burn's (gross) rate
     against crank angle, one curve per fuel and the motored trace recorded nearest the OP's speed."""
-    from pipelines.report.figures_combustion import nearest_motored_trace, plot_pressure_and_hrr
-
     fired = heat_release.filter(pl.col("mode") == "fired")
     motored = heat_release.filter(pl.col("mode") == "motored")
     out = []
@@ -205,7 +207,7 @@ def figure_10_specs(heat_release: pl.DataFrame, campaign: str) -> list[FigureSpe
         out.append(
             FigureSpec(
                 f"fig10_{op}",
-                plot_pressure_and_hrr,
+                f"{PLOTS}_combustion:plot_pressure_and_hrr",
                 (curves, op),
                 {
                     "crank_range_deg": FIG10_CRANK_RANGE_DEG,
@@ -224,8 +226,6 @@ def figure_10_by_op(heat_release: pl.DataFrame, campaign: str) -> dict[str, byte
 def cycle_figure_specs(con: duckdb.DuckDBPyConnection, campaign: str) -> list[FigureSpec]:
     """Per fired measurement, to draw: its return map of IMEP and histograms of IMEP, pmax and
     CA50 over its cycles (:func:`pipelines.report.figures_combustion.plot_cycle_statistics`)."""
-    from pipelines.report.figures_combustion import plot_cycle_statistics
-
     cols = ", ".join(("measurement", "cycle", "imep_net_bar", "pmax_bar", "ca50_deg"))
     names = {c[0] for c in con.sql("DESCRIBE combustion_metrics_per_cycle").fetchall()}
     flags = ", misfire, partial_burn" if {"misfire", "partial_burn"} <= names else ""
@@ -240,7 +240,7 @@ def cycle_figure_specs(con: duckdb.DuckDBPyConnection, campaign: str) -> list[Fi
             out.append(
                 FigureSpec(
                     f"cycles_{name}",
-                    plot_cycle_statistics,
+                    f"{PLOTS}_combustion:plot_cycle_statistics",
                     (part,),
                     {"title": f"Cycle-to-cycle variation: {name} ({campaign})"},
                 )
@@ -334,10 +334,6 @@ def campaign_report(
                 "SELECT DISTINCT campaign FROM pressure_cycles ORDER BY 1"
             ).fetchall()
         ]
-        from pipelines.report import (
-            figures_emissions as plots_emissions,
-        )  # matplotlib: loaded by the runs that draw
-
         apply_figure_settings()
         rejected = rejections_frame(settings.warehouse, settings.landing_path)
         op_selection = (  # issue 15 §3: one table per warehouse (the vehicle's), not per campaign
@@ -359,27 +355,28 @@ def campaign_report(
             if emissions is not None and emissions.height:
                 todo.append(
                     FigureSpec(
-                        "figs11_14", plots_emissions.plot_figures_11_to_14, (emissions, campaign)
+                        "figs11_14",
+                        f"{PLOTS}_emissions:plot_figures_11_to_14",
+                        (emissions, campaign),
                     )
                 )
             if sr is not None and sr.height:
                 todo.append(
                     FigureSpec(
                         "sr_measured_vs_nominal",
-                        plots_emissions.plot_sr_measured_vs_nominal,
+                        f"{PLOTS}_emissions:plot_sr_measured_vs_nominal",
                         (sr, f"SR measured vs nominal ({campaign})"),
                     )
                 )
             if hr is not None and hr.height:
-                try:
-                    todo.extend(figure_10_specs(hr, campaign))
-                except ImportError as exc:
-                    context.log.warning(f"Fig. 10 not drawn: {exc}")
+                todo.extend(figure_10_specs(hr, campaign))
             if op_selection is not None and op_selection.height:
-                from pipelines.report.figures_cycle import plot_op_selection_error
-
                 todo.append(
-                    FigureSpec("fig_op_selection_error", plot_op_selection_error, (op_selection,))
+                    FigureSpec(
+                        "fig_op_selection_error",
+                        f"{PLOTS}_cycle:plot_op_selection_error",
+                        (op_selection,),
+                    )
                 )
             if "combustion_metrics_per_cycle" in views["artefacts"] and cycle_figures_enabled():
                 todo.extend(cycle_figure_specs(con, campaign))

@@ -3,7 +3,7 @@
 :func:`figure_key`, a SHA-256 of
 
 - the arguments' content (a frame's every value, column name and dtype, as Arrow IPC bytes),
-- the figure settings in :data:`pipelines.report.figures_cycle.STYLE` (dpi, formats, sizes...),
+- the figure settings in :data:`pipelines.report.figure_style.STYLE` (dpi, formats, sizes...),
 - :func:`code_version`: the source of the figure modules and the versions of the libraries that
   draw and encode (matplotlib, numpy, polars, Pillow), so a changed plot function or library
   redraws every figure.
@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.metadata
+import importlib.util
 import io
 import os
 import pickle
@@ -44,6 +45,8 @@ CACHE_FORMAT = "cyclebench-figure-key/1"
 FIGURE_MODULES = (
     "pipelines.ordering",
     "pipelines.report.figure_cache",
+    "pipelines.report.figure_inputs",
+    "pipelines.report.figure_style",
     "pipelines.report.figures_cycle",
     "pipelines.report.figures_combustion",
     "pipelines.report.figures_emissions",
@@ -58,10 +61,12 @@ def code_version() -> str:
     """SHA-256 over the source of :data:`FIGURE_MODULES` and the versions of
     :data:`DRAWING_LIBRARIES`."""
     h = hashlib.sha256(CACHE_FORMAT.encode())
-    for name in FIGURE_MODULES:
-        module = importlib.import_module(name)
+    for name in FIGURE_MODULES:  # read, not imported: a run that draws nothing loads no matplotlib
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            raise ImportError(f"figure module {name} not found")
         h.update(name.encode())
-        with open(str(module.__file__), "rb") as source:
+        with open(spec.origin, "rb") as source:
             h.update(source.read())
     for lib in DRAWING_LIBRARIES:
         try:
@@ -108,17 +113,22 @@ class FigureSpec:
     """One figure (or a family drawn by one call, e.g. Figs. 11-14) before it is drawn.
 
     ``name``: the figure's key in the report (``fig10_p1``); for a ``draw`` that returns a dict of
-    figures, the family's name (their own names come from ``draw``). ``draw`` must be a
-    module-level function (it is sent to helper processes) of ``args``/``kwargs`` alone."""
+    figures, the family's name (their own names come from ``draw``). ``draw``: the plot function
+    as ``"module:function"`` (imported when drawn, so that a run whose figures are all unchanged
+    never loads matplotlib), a function of ``args``/``kwargs`` alone."""
 
     name: str
-    draw: Callable[..., Any]
+    draw: str
     args: tuple[Any, ...] = ()
     kwargs: dict[str, Any] = field(default_factory=dict)
 
+    def function(self) -> Callable[..., Any]:
+        module, _, attr = self.draw.partition(":")
+        return getattr(importlib.import_module(module), attr)
+
     def render(self) -> dict[str, bytes]:
         """Draw: ``{figure name: rendered figure}``."""
-        out = self.draw(*self.args, **self.kwargs)
+        out = self.function()(*self.args, **self.kwargs)
         return dict(out) if isinstance(out, dict) else {self.name: out}
 
 
@@ -126,7 +136,7 @@ def figure_key(spec: FigureSpec, style: Mapping[str, Any]) -> str:
     """SHA-256 (hex) of what ``spec`` draws: its function, its arguments' content, the figure
     settings ``style`` and :func:`code_version`."""
     h = hashlib.sha256(code_version().encode())
-    _feed(h, f"{spec.draw.__module__}.{spec.draw.__qualname__}")
+    _feed(h, spec.draw)
     _feed(h, spec.name)
     _feed(h, list(spec.args))
     _feed(h, spec.kwargs)
@@ -138,7 +148,7 @@ def _render_with_style(
     style: dict[str, Any], spec: FigureSpec
 ) -> dict[str, tuple[bytes, dict[str, bytes]]]:
     """Draw with the caller's figure settings (plain bytes back, as a helper sends them)."""
-    from pipelines.report.figures_cycle import STYLE
+    from pipelines.report.figure_style import STYLE
 
     STYLE.clear()
     STYLE.update(style)
@@ -224,9 +234,9 @@ def draw_specs(specs: Sequence[FigureSpec], workers: int = 1) -> list[dict[str, 
     """Draw every spec, in order; ``workers`` > 1 draws on that many processes at once: the
     caller's, which starts drawing at once from the end of the list, and ``workers - 1`` helper
     processes that take specs from the front once they have started. Same bytes either way: a
-    helper draws with the caller's :data:`~pipelines.report.figures_cycle.STYLE`. A spec a helper
+    helper draws with the caller's :data:`~pipelines.report.figure_style.STYLE`. A spec a helper
     could not draw (an error, a helper that died) is drawn by the caller, which raises its error."""
-    from pipelines.report.figures_cycle import STYLE, RenderedFigure
+    from pipelines.report.figure_style import STYLE, RenderedFigure
 
     helpers = min(max(workers, 1) - 1, len(specs) // 2)
     if helpers < 1 or len(specs) < 3:  # a helper's start (~1-2 s) would not pay off

@@ -16,6 +16,9 @@ import numpy as np
 import polars as pl
 
 from pipelines.ordering import fuel_order, op_order
+from pipelines.report.figure_inputs import (  # moved there, still importable from here
+    nearest_motored_trace as nearest_motored_trace,
+)
 from pipelines.report.figures_cycle import STYLE, figure_png, legend_outside, set_title
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # isort: skip
@@ -85,19 +88,6 @@ def plot_pressure_and_hrr(
     set_title(ax_p, title or f"Operating point {op}: pressure and {what} (paper Fig. 10)")
     fig.tight_layout()
     return figure_png(fig)
-
-
-def nearest_motored_trace(motored: pl.DataFrame, speed_rpm: float, op: str) -> pl.DataFrame:
-    """The motored reference drawn in Fig. 10 for an OP run at ``speed_rpm``: every row of the
-    motored measurement whose speed (``speed_rpm``, one per measurement) is nearest, relabelled
-    with ``op`` so that it joins that OP's curves. ``motored``: the motored rows of the long frame
-    (``measurement``, ``speed_rpm`` and the Fig. 10 columns), at least one measurement."""
-    nearest = (
-        motored.group_by("measurement")
-        .agg(pl.col("speed_rpm").first())
-        .sort((pl.col("speed_rpm") - speed_rpm).abs())["measurement"][0]
-    )
-    return motored.filter(pl.col("measurement") == nearest).with_columns(op=pl.lit(op))
 
 
 def plot_figure_10(
