@@ -6,7 +6,9 @@ the DuckDB cross-fuel queries.
 
 Writes a JSON next to a Markdown summary (machine, date, figures) into --out. Run on demand; this is
 not a test. The synthetic campaign is written once (outside the timing of the pipeline phases) and
-reused, as `cyclebench demo` does on a second run.
+reused, as `cyclebench demo` does on a second run. ``demo_first_run_s`` / ``jobs_first_run_s``: the
+first run into an empty warehouse, which draws every figure of the report; ``demo_wall_s`` /
+``jobs_s``: the second run on the same inputs, whose report keeps every figure (none changed).
 """
 
 from __future__ import annotations
@@ -203,6 +205,15 @@ QUERIES = [
 ]
 
 
+def job_times(stdout: str) -> dict[str, float]:
+    """``{job: seconds}`` from the ``<job>: ok (12.3 s)`` lines ``cyclebench demo`` prints."""
+    return {
+        line.split("]")[1].split(":")[0].strip(): float(line.rsplit("(", 1)[1].split(" s")[0])
+        for line in stdout.splitlines()
+        if "_job:" in line
+    }
+
+
 def query_latency_ms(warehouse: Path, repeats: int, fetch: str = "arrow") -> dict[str, float]:
     """Median latency of each cross-fuel question, from the SQL text to its whole result in
     memory: as an Arrow table (``fetch="arrow"``, what ``.pl()``/``.df()`` and ``cyclebench sql``
@@ -237,13 +248,9 @@ def main() -> None:
         }
         wh, landing = root / "warehouse", root / "landing"
         base = ["--warehouse", str(wh), "--landing", str(landing)]
-        first, _ = run_cli(["demo", *base], env)  # includes writing the synthetic campaign
+        first, first_stdout = run_cli(["demo", *base], env)  # writes the synthetic campaign
         second, stdout = run_cli(["demo", *base], env)  # campaign reused: the pipeline alone
-        phases = {
-            line.split("]")[1].split(":")[0].strip(): float(line.rsplit("(", 1)[1].split(" s")[0])
-            for line in stdout.splitlines()
-            if "_job:" in line
-        }
+        first_phases, phases = job_times(first_stdout), job_times(stdout)
         accounting = run_accounting(wh / ".dagster", n_runs=3)
         direct = direct_compute(landing)
         latency = query_latency_ms(wh, args.repeats)
@@ -256,6 +263,9 @@ def main() -> None:
         "machine": machine(),
         "demo_first_run_s": first,
         "demo_wall_s": second,
+        # the first run draws every report figure; the second, on the same inputs, keeps them
+        # all (assets/figures.py: a figure is drawn again only when its data changed)
+        "jobs_first_run_s": first_phases,
         "jobs_s": phases,
         "direct_compute_s": compute,
         "direct": direct,
