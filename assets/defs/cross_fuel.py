@@ -296,13 +296,16 @@ class ByCampaign:
 def heat_release_with_speed(con: duckdb.DuckDBPyConnection, campaign: str) -> pl.DataFrame:
     """One campaign's mean-cycle heat release with the measurement's speed, for Fig. 10: only the
     rows and columns the figure uses (its crank-angle window), read by a filter on ``campaign``
-    that DuckDB resolves from the compact files' statistics."""
+    that DuckDB resolves from the compact files' statistics; in measurement and crank-angle order
+    (a figure's key hashes its rows in order: :mod:`pipelines.report.figure_cache`)."""
     lo, hi = FIG10_CRANK_RANGE_DEG
     return con.sql(
         "SELECT h.*, m.speed_rpm FROM heat_release h JOIN combustion_metrics m "
         "ON h.campaign = m.campaign AND h.measurement = m.measurement "
         "WHERE h.campaign = $campaign AND m.campaign = $campaign "
-        "AND h.crank_deg BETWEEN $lo AND $hi",
+        "AND h.crank_deg BETWEEN $lo AND $hi "
+        # a join's rows come in no fixed order; the figures' keys hash the rows in order
+        "ORDER BY h.measurement, h.crank_deg",
         params={"campaign": campaign, "lo": lo, "hi": hi},
     ).pl()
 
