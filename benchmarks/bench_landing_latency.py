@@ -6,7 +6,8 @@ over a warehouse that ``cyclebench demo`` (or ``run``) built from that landing. 
 ``cyclebench ui`` on a free loopback port with the environment's settings (defaults: settle 10 s,
 sensor every 10 s), switches on ``landing_sensor`` through GraphQL (as docs/operations.md says, and
 nothing else), waits for its first tick (which must start no run: everything is processed), then
-copies one fired measurement of the landing as ``<name>_latency`` (its files' times kept) and
+copies one fired measurement of the landing as ``<name>_latency<unix time>`` (its files' times
+kept; a new name each run, so the benchmark can be repeated on one warehouse) and
 waits until the ``cross_fuel_job`` run after its ``bench_job`` run has ended. Prints the latency
 from the copy to the refreshed report with the parts it is made of, and the budget of issue 16
 (settle + the bench run + the cross-fuel run + 30 s, each run start to end as Dagster records it).
@@ -24,6 +25,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -71,7 +73,7 @@ def main() -> int:
         port = s.getsockname()[1]
     env = {k: v for k, v in os.environ.items() if k != "DAGSTER_HOME"}
     settle = float(env.get("CYCLEBENCH_SETTLE_S") or 10)
-    log = (wh.parent / "latency_ui.log").open("w")
+    log = tempfile.NamedTemporaryFile("w", prefix="latency_ui_", suffix=".log", delete=False)
     proc = subprocess.Popen(
         [sys.executable, "-m", "cyclebench.cli", "ui", "--warehouse", str(wh),
          "--landing", str(landing), "--port", str(port)],
@@ -108,7 +110,8 @@ def main() -> int:
             p for campaign in sorted(landing.iterdir()) if campaign.is_dir()
             for p in sorted(campaign.iterdir()) if "DF100" in p.name
         )  # fmt: skip
-        copy = source.with_name(source.name + "_latency")
+        # a new name every run: the sensor's cursor and Dagster's run keys remember the last one
+        copy = source.with_name(f"{source.name}_latency{int(time.time())}")
         copied_at = time.time()
         shutil.copytree(source, copy, copy_function=shutil.copy2)
 
@@ -143,6 +146,7 @@ def main() -> int:
                   bench["creationTime"] - copied_at, bench["startTime"] - copied_at,
                   bench["endTime"] - copied_at, cross["creationTime"] - copied_at,
                   cross["startTime"] - copied_at, cross["endTime"] - copied_at, *load))  # fmt: skip
+        print(f"the UI server's log: {log.name}")
         return 0
     finally:
         if proc.poll() is None:
