@@ -132,7 +132,7 @@ def _egr_pct(em: pl.DataFrame | None, measurement: Measurement) -> float:
     return egr
 
 
-def _charge(
+def analysis_charge(
     settings: CyclebenchSettings, key: str, campaign: Campaign, measurement: Measurement
 ) -> tuple[ChargeProperties, str]:
     """The measurement's charge (pipelines.combustion.gas_properties.measurement_charge): lambda
@@ -154,7 +154,7 @@ def _charge(
     )
 
 
-def _trapped(
+def analysis_trapped_charge(
     settings: CyclebenchSettings,
     key: str,
     campaign: Campaign,
@@ -244,8 +244,8 @@ def heat_release_curves(
             return None
         campaign, measurement = load_measurement(settings.landing_path, key)
         crank, p_pa = mean["crank_deg"].to_numpy(), mean["pressure_bar"].to_numpy() * PA_PER_BAR
-        charge, _ = _charge(settings, key, campaign, measurement)
-        trapped = _trapped(
+        charge, _ = analysis_charge(settings, key, campaign, measurement)
+        trapped = analysis_trapped_charge(
             settings, key, campaign, measurement, crank, p_pa, charge, cfg, check=False
         )
         kw = {
@@ -318,8 +318,10 @@ def combustion_metrics(
         p_pa = (
             valid["pressure_bar"].to_numpy().astype(np.float64).reshape(-1, n_points) * PA_PER_BAR
         )
-        charge, lambda_source = _charge(settings, key, campaign, measurement)
-        trapped = _trapped(settings, key, campaign, measurement, crank, p_pa, charge, cfg)
+        charge, lambda_source = analysis_charge(settings, key, campaign, measurement)
+        trapped = analysis_trapped_charge(
+            settings, key, campaign, measurement, crank, p_pa, charge, cfg
+        )
         cfg_m = dataclasses.replace(cfg, ivc_temperature_k=trapped.t_ivc_k)
         analysis = analyse_cycles(
             crank,

@@ -16,6 +16,7 @@ from assets.defs.bench import (
     for_each_measurement,
     with_identity,
 )
+from assets.defs.combustion import HeatReleaseSettings, analysis_charge, analysis_trapped_charge
 from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
@@ -23,20 +24,22 @@ from assets.storage.landing import load_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture
+from pipelines.units import PA_PER_BAR
 
 
 @dg.asset(
     group_name=GROUP,
     partitions_def=measurement_partitions,
     backfill_policy=SINGLE_RUN,
-    deps=["pressure_cycles"],
+    deps=["pressure_cycles", "emissions", "substitution_ratio"],
     kinds={"numpy", "parquet"},
     description="One row per measurement and indicated cylinder: the cylinder, its TDC offset "
     "from the indicated cylinder (firing order / [cylinders] of campaign.toml), its index-to-TDC "
     "angle (mod 360, as pressure_cycles.tdc_offset_deg; the revolution from its own pressure), "
     "IMEP net and "
     "gross, pmax and its angle, CA50, COV and std of IMEP over its valid cycles (the default "
-    "heat-release settings). Without pressure_<k> channels, the indicated cylinder's row only.",
+    "heat-release settings, the measurement's charge and each cylinder's IVC temperature as "
+    "combustion_metrics takes them). Without pressure_<k> channels, the indicated cylinder's row only.",
 )
 def cylinder_metrics(
     context: dg.AssetExecutionContext, config: CaptureConfig, settings: CyclebenchSettings
@@ -62,9 +65,21 @@ def cylinder_metrics(
                     capture, measurement, campaign, tdc_shift_deg=tdc.deg, config=cfg
                 )
             }
-        frame = pl.DataFrame(cylinder_metric_rows(cycles, measurement, campaign)).with_columns(
-            tdc_source=pl.lit(tdc.source, dtype=pl.Utf8)
+        # the charge and each cylinder's T_ivc as combustion_metrics takes them (its refusal of
+        # an implausible air-flow T_ivc is combustion_metrics' own)
+        charge, _ = analysis_charge(settings, key, campaign, measurement)
+        hr = HeatReleaseSettings().heat_release_config()
+        t_ivc = {
+            k: analysis_trapped_charge(
+                settings, key, campaign, measurement, cyc.crank_deg,
+                cyc.cycles_bar[cyc.valid] * PA_PER_BAR, charge, hr, check=False,
+            ).t_ivc_k
+            for k, cyc in cycles.items()
+        }  # fmt: skip
+        rows = cylinder_metric_rows(
+            cycles, measurement, campaign, config=hr, charge=charge, ivc_temperature_k=t_ivc
         )
+        frame = pl.DataFrame(rows).with_columns(tdc_source=pl.lit(tdc.source, dtype=pl.Utf8))
         write_partition(
             settings.warehouse, "cylinder_metrics", key, with_identity(frame, measurement)
         )

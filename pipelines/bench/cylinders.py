@@ -10,6 +10,7 @@ averaged exactly as the indicated cylinder's (:func:`pipelines.bench.crank_angle
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import replace
 
 from pipelines.bench.config import CrankAngleConfig
@@ -24,6 +25,7 @@ from pipelines.bench.cycles import (
 )
 from pipelines.bench.encoder import decode_encoder
 from pipelines.bench.readers import FloatArray, TimeDomainCapture
+from pipelines.combustion.gas_properties import ChargeProperties
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import analyse_cycles
 from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
@@ -97,21 +99,30 @@ def cylinder_metric_rows(
     campaign: Campaign,
     *,
     config: HeatReleaseConfig | None = None,
+    charge: ChargeProperties | None = None,
+    ivc_temperature_k: Mapping[int, float] | None = None,
 ) -> list[dict[str, float | int | bool]]:
     """One row per cylinder: its number, whether it is the indicated one, its TDC offset from the
     indicated cylinder and its index-to-TDC angle, the valid cycles and
-    :data:`CYLINDER_METRIC_COLUMNS` of the same analysis as ``combustion_metrics``."""
+    :data:`CYLINDER_METRIC_COLUMNS` of the same analysis as ``combustion_metrics``: the
+    measurement's ``charge`` (lambda, blend, burned gas; the default charge without it) and each
+    cylinder's IVC temperature ``ivc_temperature_k[k]`` (from the air flow, as
+    :func:`pipelines.combustion.trapped_mass.measurement_trapped_charge` gives it; without an
+    entry the configured one or the intake air temperature)."""
     layout = campaign.cylinder_layout
+    base = config if config is not None else HeatReleaseConfig()
     rows: list[dict[str, float | int | bool]] = []
     for k, cyc in cycles.items():
         valid = cyc.cycles_bar[cyc.valid]
+        t_ivc = (ivc_temperature_k or {}).get(k)
         analysis = analyse_cycles(
             cyc.crank_deg,
             valid * PA_PER_BAR,
             campaign.geometry,
             speed_rpm=measurement.speed_rpm,
             intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
-            config=config,
+            config=base if t_ivc is None else replace(base, ivc_temperature_k=t_ivc),
+            charge=charge,
         )
         summary = analysis.summary_row()
         rows.append(
