@@ -35,7 +35,7 @@ RUNS = """{ runsOrError(limit: 200) { ... on Runs { results {
   runId jobName status creationTime startTime endTime tags { key value } } } } }"""
 START = """mutation($s: SensorSelector!) { startSensor(sensorSelector: $s) { __typename } }"""
 TICKS = """query($s: SensorSelector!) { sensorOrError(sensorSelector: $s) { ... on Sensor {
-  sensorState { ticks(limit: 5) { status runIds } } } } }"""
+  sensorState { ticks(limit: 5) { status runIds timestamp } } } } }"""
 
 
 def graphql(url: str, query: str, variables: dict | None = None) -> dict:
@@ -99,8 +99,8 @@ def main() -> int:
             lambda: [
                 t
                 for t in graphql(url, TICKS, {"s": sensor})["sensorOrError"]["sensorState"]["ticks"]
-                if t["status"] != "STARTED"
-            ],
+                if t["status"] != "STARTED" and t["timestamp"] >= switched_on - 1
+            ],  # a tick of this run, not one left from an earlier run of the benchmark
         )
         first_tick = time.time() - switched_on
         started = [
