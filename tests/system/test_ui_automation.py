@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 from campaigns import ProcessedCampaign
 from pipeline_cli import query
-from test_ui_browser import CHROMEDRIVER, CHROMIUM, _free_port, _wd
+from test_ui_browser import CHROMEDRIVER, CHROMIUM, _wd, browser
 from test_ui_server import free_port, graphql, stop_process_group
 
 # the processed campaign is built once for its xdist group (tests/conftest.py)
@@ -188,24 +188,7 @@ def test_switched_on_it_processes_the_new_measurement_alone_and_the_report_follo
 )
 def test_partition_page_shows_the_measurements_imep_and_ca50(automated: dict) -> None:
     url, new, root = automated["url"], automated["new"], automated["root"]
-    port = _free_port()
-    driver = subprocess.Popen(
-        [CHROMEDRIVER, f"--port={port}", "--allowed-ips=127.0.0.1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )  # fmt: skip
-    base, session = f"http://127.0.0.1:{port}", None
-    try:
-        for _ in range(100):
-            try:
-                if _wd(base, "GET", "/status", timeout=2)["value"]["ready"]:
-                    break
-            except OSError:
-                time.sleep(0.1)
-        args = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--window-size=1400,1300"]  # fmt: skip
-        caps = {"capabilities": {"alwaysMatch": {
-            "browserName": "chrome", "goog:chromeOptions": {"binary": CHROMIUM, "args": args}}}}  # fmt: skip
-        session = _wd(base, "POST", "/session", caps)["value"]["sessionId"]
+    with browser("1400,1300") as (base, session):
         page = f"{url}/assets/combustion_metrics?view=partitions&partition=" + urllib.parse.quote(
             new, safe=""
         )
@@ -253,14 +236,3 @@ def test_partition_page_shows_the_measurements_imep_and_ca50(automated: dict) ->
         assert any(w > 0 for w in widths), f"the figure was not drawn: {widths}; " + str(
             _wd(base, "POST", f"/session/{session}/execute/sync", dialog)["value"]
         )
-    finally:
-        if session is not None:
-            try:
-                _wd(base, "DELETE", f"/session/{session}", timeout=20)
-            except OSError:
-                pass
-        driver.terminate()
-        try:
-            driver.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            driver.kill()

@@ -60,87 +60,45 @@ def _wd(base: str, method: str, path: str, body: dict | None = None, timeout: fl
 )
 def test_asset_graph_page_shows_the_artefacts(tmp_path: Path, small_campaign: Campaign) -> None:
     proc, url, info = start_ui(tmp_path / "ui", small_campaign)
-    port = _free_port()
-    driver = subprocess.Popen(
-        [CHROMEDRIVER, f"--port={port}", "--allowed-ips=127.0.0.1"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    base = f"http://127.0.0.1:{port}"
-    session = None
     try:
-        for _ in range(100):
-            try:
-                if _wd(base, "GET", "/status", timeout=2)["value"]["ready"]:
+        with browser() as (base, session):
+            page = f"{url}/locations/{info['location']}/asset-groups/bench"
+            _wd(base, "POST", f"/session/{session}/url", {"url": page}, timeout=120)
+            deadline, text = time.monotonic() + 120, ""
+            while time.monotonic() < deadline:
+                text = _wd(
+                    base,
+                    "POST",
+                    f"/session/{session}/execute/sync",
+                    {"script": "return document.body ? document.body.innerText : ''", "args": []},
+                )["value"]
+                if all(name in text for name in BENCH_ARTEFACTS):
                     break
-            except OSError:
-                time.sleep(0.1)
-        caps = {
-            "capabilities": {
-                "alwaysMatch": {
-                    "browserName": "chrome",
-                    "goog:chromeOptions": {
-                        "binary": CHROMIUM,
-                        "args": [
-                            "--headless=new",
-                            "--no-sandbox",
-                            "--disable-gpu",
-                            "--disable-dev-shm-usage",
-                            "--window-size=1600,1000",
-                        ],
-                    },
-                }
-            }
-        }
-        session = _wd(base, "POST", "/session", caps)["value"]["sessionId"]
-        page = f"{url}/locations/{info['location']}/asset-groups/bench"
-        _wd(base, "POST", f"/session/{session}/url", {"url": page}, timeout=120)
-        deadline, text = time.monotonic() + 120, ""
-        while time.monotonic() < deadline:
-            text = _wd(
-                base,
-                "POST",
-                f"/session/{session}/execute/sync",
-                {"script": "return document.body ? document.body.innerText : ''", "args": []},
-            )["value"]
-            if all(name in text for name in BENCH_ARTEFACTS):
-                break
-            time.sleep(1)
-        # a first visit shows Dagster's "join the community" dialog over the graph: skip it
-        skip = (
-            "for (const b of document.querySelectorAll('button')) "
-            "{ if (b.innerText.trim() === 'Skip') { b.click(); return true; } } return false;"
-        )
-        if _wd(base, "POST", f"/session/{session}/execute/sync", {"script": skip, "args": []})[
-            "value"
-        ]:
-            time.sleep(1.5)
-        shot = _wd(base, "GET", f"/session/{session}/screenshot")["value"]
-        png = base64.b64decode(shot)
-        out = tmp_path / "asset_graph_bench.png"
-        out.write_bytes(png)
-        print(f"screenshot: {out}")
-        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-        missing = [name for name in BENCH_ARTEFACTS if name not in text]
-        assert not missing, f"not drawn on {page}: {missing}\n{text[:2000]}"
+                time.sleep(1)
+            # a first visit shows Dagster's "join the community" dialog over the graph: skip it
+            skip = (
+                "for (const b of document.querySelectorAll('button')) "
+                "{ if (b.innerText.trim() === 'Skip') { b.click(); return true; } } return false;"
+            )
+            if _wd(base, "POST", f"/session/{session}/execute/sync", {"script": skip, "args": []})[
+                "value"
+            ]:
+                time.sleep(1.5)
+            shot = _wd(base, "GET", f"/session/{session}/screenshot")["value"]
+            png = base64.b64decode(shot)
+            out = tmp_path / "asset_graph_bench.png"
+            out.write_bytes(png)
+            print(f"screenshot: {out}")
+            assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+            missing = [name for name in BENCH_ARTEFACTS if name not in text]
+            assert not missing, f"not drawn on {page}: {missing}\n{text[:2000]}"
     finally:
-        if session is not None:
-            try:
-                _wd(base, "DELETE", f"/session/{session}", timeout=20)
-            except OSError:
-                pass
-        driver.terminate()
-        try:
-            driver.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            driver.kill()
         stop_process_group(proc)
 
 
 @contextmanager
-def browser() -> Iterator[tuple[str, str]]:
-    """A headless chromium session: (webdriver base URL, session id)."""
+def browser(window: str = "1600,1000") -> Iterator[tuple[str, str]]:
+    """A headless chromium session of ``window`` size: (webdriver base URL, session id)."""
     port = _free_port()
     driver = subprocess.Popen(
         [CHROMEDRIVER, f"--port={port}", "--allowed-ips=127.0.0.1"],
@@ -163,7 +121,7 @@ def browser() -> Iterator[tuple[str, str]]:
                     "browserName": "chrome",
                     "goog:chromeOptions": {
                         "binary": CHROMIUM,
-                        "args": [*options, "--window-size=1600,1000"],
+                        "args": [*options, f"--window-size={window}"],
                     },
                 }
             }
