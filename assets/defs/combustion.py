@@ -91,6 +91,7 @@ class HeatReleaseSettings(dg.Config):
     evo_deg: float = _HR.evo_deg
     fuel_burn: bool = _HR.fuel_burn
     soc_search_start_deg: float = _HR.soc_search_start_deg
+    soc_rate_threshold_fraction: float = _HR.soc_rate_threshold_fraction
 
     def heat_release_config(self) -> HeatReleaseConfig:
         return HeatReleaseConfig(
@@ -104,6 +105,7 @@ class HeatReleaseSettings(dg.Config):
             evo_deg=self.evo_deg,
             fuel_burn=self.fuel_burn,
             soc_search_start_deg=self.soc_search_start_deg,
+            soc_rate_threshold_fraction=self.soc_rate_threshold_fraction,
         )
 
 

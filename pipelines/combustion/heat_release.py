@@ -163,6 +163,11 @@ class HeatReleaseConfig:
             raise ValueError("ivc_deg must precede evo_deg")
         if self.burn_iterations < 0:
             raise ValueError("burn_iterations must be >= 0")
+        if not 0.0 < self.soc_rate_threshold_fraction < 1.0:
+            raise ValueError(
+                "soc_rate_threshold_fraction is a fraction of the peak rate, between 0 and 1 "
+                f"(default 0.02): {self.soc_rate_threshold_fraction!r}"
+            )
 
 
 @dataclass(frozen=True)

@@ -157,6 +157,9 @@ def test_bad_inputs_are_refused() -> None:
         heat_release(PHI, p[:-1], AJM, speed_rpm=2000.0)
     with pytest.raises(ValueError, match="gamma_model"):
         HeatReleaseConfig(gamma_model="ideal")  # type: ignore[arg-type]
+    for fraction in (0.0, 1.0, 2.0):  # a percentage given as a fraction's place, or none at all
+        with pytest.raises(ValueError, match="soc_rate_threshold_fraction"):
+            HeatReleaseConfig(soc_rate_threshold_fraction=fraction)
     with pytest.raises(ValueError, match="straddles"):
         heat_release(PHI, p, AJM, speed_rpm=2000.0, config=HeatReleaseConfig(ivc_deg=300.0,
                      evo_deg=400.0))  # fmt: skip
