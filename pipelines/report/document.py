@@ -606,6 +606,21 @@ def cycle_headline(
                 f"time and {_fmt(r['positive_work_covered_pct'], 1)} % of the positive engine "
                 "work."
             )
+    uncertainty = ""
+    u_cols = {"NOx": "u_nox_g_per_km", "CO": "u_co_g_per_km", "CO2": "u_co2_g_per_km"}
+    spans = [
+        # two significant digits, as GUM 7.2.6 advises for an uncertainty
+        f"{name} {float(cycle_results[c].min()):.2g}-{float(cycle_results[c].max()):.2g} g/km"
+        for name, c in u_cols.items()
+        if c in cycle_results.columns and cycle_results[c].is_not_null().any()
+    ]
+    if spans:
+        uncertainty = (
+            " Standard uncertainties (k = 1, first-order GUM; the span over the fuels): "
+            + ", ".join(spans)
+            + "; mostly the analyzer and flow parts every OP shares, which do not average down "
+            "(columns `u_*_g_per_km` of `cycle_results_by_fuel`)."
+        )
     wanted = ["fuel", "nox_g_per_km", "co_g_per_km", "co2_g_per_km", "diesel_l_per_100km"]
     wanted += ["gas_l_per_100km", "nox_covered_g_per_km", "co2_covered_g_per_km"]
     table = cycle_results.select([c for c in wanted if c in cycle_results.columns]).with_columns(
@@ -623,7 +638,7 @@ def cycle_headline(
             f"{_fmt(first['max_uncovered_power_kw'], 1)} kW from at most "
             f"{_fmt(first['max_measured_power_kw'], 1)} kW measured); the "
             f"{first['seconds_without_power']} s without engine power (standstill, braking, "
-            "coasting) are not estimated." + coverage
+            "coasting) are not estimated." + coverage + uncertainty
         ),
         Table(table, "Per fuel over the cycle: totals, and the part from the measured OPs"),
     ]
