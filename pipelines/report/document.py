@@ -608,11 +608,13 @@ def cycle_headline(
             )
     uncertainty = ""
     u_cols = {"NOx": "u_nox_g_per_km", "CO": "u_co_g_per_km", "CO2": "u_co2_g_per_km"}
-    spans = [
-        # two significant digits, as GUM 7.2.6 advises for an uncertainty
-        f"{name} {float(cycle_results[c].min()):.2g}-{float(cycle_results[c].max()):.2g} g/km"
+    recorded = {
+        name: cycle_results[c].drop_nulls().to_list()
         for name, c in u_cols.items()
-        if c in cycle_results.columns and cycle_results[c].is_not_null().any()
+        if c in cycle_results.columns
+    }
+    spans = [  # two significant digits, as GUM 7.2.6 advises for an uncertainty
+        f"{name} {min(u):.2g}-{max(u):.2g} g/km" for name, u in recorded.items() if u
     ]
     if spans:
         uncertainty = (
