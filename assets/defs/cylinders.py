@@ -65,14 +65,15 @@ def cylinder_metrics(
                     capture, measurement, campaign, tdc_shift_deg=tdc.deg, config=cfg
                 )
             }
-        # the charge and each cylinder's T_ivc as combustion_metrics takes them (its refusal of
-        # an implausible air-flow T_ivc is combustion_metrics' own)
+        # the charge and each cylinder's T_ivc as combustion_metrics takes them; an implausible
+        # air-flow T_ivc sets the measurement aside here too (implausible-ivc-temperature), so no
+        # cylinder row is analysed with it
         charge, _ = analysis_charge(settings, key, campaign, measurement)
         hr = HeatReleaseSettings().heat_release_config()
         t_ivc = {
             k: analysis_trapped_charge(
                 settings, key, campaign, measurement, cyc.crank_deg,
-                cyc.cycles_bar[cyc.valid] * PA_PER_BAR, charge, hr, check=False,
+                cyc.cycles_bar[cyc.valid] * PA_PER_BAR, charge, hr,
             ).t_ivc_k
             for k, cyc in cycles.items()
         }  # fmt: skip

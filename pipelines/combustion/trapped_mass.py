@@ -44,6 +44,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.combustion.heat_release import window_indices
+from pipelines.combustion.thermodynamics import trapped_mass_kg
 
 IVC_TEMPERATURE_BAND_K: tuple[float, float] = (280.0, 450.0)
 """Plausible gas temperature at IVC from the air flow [K] (module docstring)."""
@@ -132,7 +134,9 @@ def trapped_charge_from_temperature(
 ) -> TrappedCharge:
     """The trapped mass m = p_ivc V_ivc / (R_u T_ivc) of an assumed (or configured) T_ivc."""
     return TrappedCharge(
-        trapped_mass_kg=pressure_ivc_pa * volume_ivc_m3 / (gas_constant_j_per_kgk * t_ivc_k),
+        trapped_mass_kg=trapped_mass_kg(
+            pressure_ivc_pa, volume_ivc_m3, t_ivc_k, gas_constant_j_per_kgk
+        ),
         t_ivc_k=t_ivc_k,
         source=source,
     )
@@ -152,8 +156,6 @@ def ivc_state(
     the cycles of ``pressure_pa`` ``(n,)`` or ``(cycles, n)``, and the volume there. The mean
     over cycles of the per-cycle trapped mass p_ivc V_ivc / (R T_ivc) is then the mass of the
     mean p_ivc."""
-    from pipelines.combustion.heat_release import window_indices
-
     phi = np.asarray(crank_deg, dtype=np.float64)
     i0, _ = window_indices(phi, ivc_deg, ivc_deg + 1.0)  # the IVC index of [IVC, EVO]
     p = np.atleast_2d(np.asarray(pressure_pa, dtype=np.float64))

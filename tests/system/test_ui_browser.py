@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 from campaigns import Campaign, plant_fmep
-from test_ui_server import LAUNCH, RUN_STATUS, graphql, start_ui, stop_process_group
+from test_ui_server import graphql, launch_bench_run, start_ui, stop_process_group
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ui_browser")]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -199,29 +199,11 @@ def test_check_partitions_show_the_failing_measurement(
     try:
         keys = info["keys"]
         bad = f"{folder.name}/p5_DF70"
-        params = {
-            "selector": {
-                "repositoryLocationName": info["location"],
-                "repositoryName": info["repository"],
-                "jobName": "bench_job",
-            },
-            "runConfigData": {},
-            "executionMetadata": {
-                "tags": [
-                    {"key": "dagster/asset_partition_range_start", "value": keys[0]},
-                    {"key": "dagster/asset_partition_range_end", "value": keys[-1]},
-                ]
-            },
-        }
-        launched = graphql(url, LAUNCH, {"params": params})["launchRun"]
-        assert launched["__typename"] == "LaunchRunSuccess", launched
-        run_id = launched["run"]["runId"]
-        deadline, status = time.monotonic() + 600, None
-        while time.monotonic() < deadline:
-            status = graphql(url, RUN_STATUS, {"id": run_id})["runOrError"]["status"]
-            if status in ("SUCCESS", "FAILURE", "CANCELED"):
-                break
-            time.sleep(2)
+        tags = [
+            {"key": "dagster/asset_partition_range_start", "value": keys[0]},
+            {"key": "dagster/asset_partition_range_end", "value": keys[-1]},
+        ]
+        run_id, status = launch_bench_run(url, info, tags)
         assert status == "SUCCESS", info["log"].read_text()[-4000:]
         check = {"path": ["combustion_metrics"], "name": "imep_consistent_with_torque"}
         statuses = graphql(url, PARTITION_STATUSES, check)["assetNodeOrError"]["assetCheckOrError"][

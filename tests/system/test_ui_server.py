@@ -202,6 +202,32 @@ query($path: [String!]!, $partition: String!) { assetOrError(assetKey: {path: $p
 """
 
 
+def launch_bench_run(
+    url: str, info: dict, tags: list[dict[str, str]], timeout_s: float = 600
+) -> tuple[str, str | None]:
+    """Launch ``bench_job`` with ``tags`` (a partition or a partition range) as the UI's
+    Materialize button does, and wait for it to end: (run id, its final status)."""
+    params = {
+        "selector": {
+            "repositoryLocationName": info["location"],
+            "repositoryName": info["repository"],
+            "jobName": "bench_job",
+        },
+        "runConfigData": {},
+        "executionMetadata": {"tags": tags},
+    }
+    result = graphql(url, LAUNCH, {"params": params})["launchRun"]
+    assert result["__typename"] == "LaunchRunSuccess", result
+    run_id = result["run"]["runId"]
+    deadline, status = time.monotonic() + timeout_s, None
+    while time.monotonic() < deadline:
+        status = graphql(url, RUN_STATUS, {"id": run_id})["runOrError"]["status"]
+        if status in ("SUCCESS", "FAILURE", "CANCELED"):
+            break
+        time.sleep(1)
+    return run_id, status
+
+
 @pytest.fixture(scope="module")
 def launched(ui: tuple[str, dict]) -> dict:
     """One fired measurement's bench assets, launched as the UI's Materialize button does."""
@@ -210,24 +236,8 @@ def launched(ui: tuple[str, dict]) -> dict:
     fired = next(k for k in info["keys"] if "motored" not in k)
     runs = {}
     for key in (motored, fired):  # the fired one needs the campaign's motored TDC first
-        params = {
-            "selector": {
-                "repositoryLocationName": info["location"],
-                "repositoryName": info["repository"],
-                "jobName": "bench_job",
-            },
-            "runConfigData": {},
-            "executionMetadata": {"tags": [{"key": "dagster/partition", "value": key}]},
-        }
-        result = graphql(url, LAUNCH, {"params": params})["launchRun"]
-        assert result["__typename"] == "LaunchRunSuccess", result
-        run_id = result["run"]["runId"]
-        deadline, status = time.monotonic() + 300, None
-        while time.monotonic() < deadline:
-            status = graphql(url, RUN_STATUS, {"id": run_id})["runOrError"]["status"]
-            if status in ("SUCCESS", "FAILURE", "CANCELED"):
-                break
-            time.sleep(1)
+        tags = [{"key": "dagster/partition", "value": key}]
+        run_id, status = launch_bench_run(url, info, tags, timeout_s=300)
         assert status == "SUCCESS", f"{key}: {status}\n" + info["log"].read_text()[-4000:]
         runs[key] = run_id
     return {"fired": fired, "motored": motored, "runs": runs}
