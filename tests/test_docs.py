@@ -3,6 +3,7 @@
 - No Markdown file holds a control character other than newline and tab: text written through a
   non-raw Python string turns ``\\f`` and ``\\v`` of LaTeX into form feed and vertical tab, and
   ``\\frac`` then renders as "rac".
+- No Markdown file names an issue number, or points outside the repository.
 - Every math span of docs/method.md has balanced braces, paired ``\\left``/``\\right`` and
   ``\\begin``/``\\end``, and no LaTeX command that lost its backslash.
 - README.md stays short (under 220 lines), links only to files of the repository, and names the
@@ -139,6 +140,18 @@ def test_no_markdown_file_holds_a_control_character() -> None:
                 found.append(
                     f"{path.relative_to(REPO)}:{number}: {match.group(0)!r} in {line[:80]!r}"
                 )
+    assert not found, "\n".join(found)
+
+
+def test_no_markdown_file_names_an_issue_number() -> None:
+    """The docs say what a change is, not which ticket asked for it ("issue 13", "#16")."""
+    issue = re.compile(r"\bissues?[ -]?\d+|(?<![\w&/])#\d+\b", re.I)
+    found = [
+        f"{path.relative_to(REPO)}:{number}: {match.group(0)}"
+        for path in markdown_files()
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
+        for match in issue.finditer(line)
+    ]
     assert not found, "\n".join(found)
 
 
