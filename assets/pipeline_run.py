@@ -110,10 +110,13 @@ def run_pipeline(
     seed: int = 0,
     bench: bool = True,
     prune: bool = False,
+    force_prune: bool = False,
 ) -> PipelineResult:
     """The drive-cycle half, then (with ``bench``) the landing's measurements and the cross-fuel
     tables. The warehouse follows the landing (:func:`register_measurements`): measurements gone
-    from a campaign folder lose their rows; with ``prune``, so do campaigns gone altogether."""
+    from a campaign folder lose their rows; with ``prune``, so do campaigns gone altogether (a
+    prune that would empty the warehouse, or remove most of it, raises
+    :class:`~assets.partitions.PruneRefused` before removing anything, unless ``force_prune``)."""
     warehouse = Path(warehouse_root())
     landing = Path(landing_root())
     result = PipelineResult(warehouse=warehouse)
@@ -136,6 +139,7 @@ def run_pipeline(
             progress=progress,
             warehouse=str(warehouse),
             prune_campaigns=prune,
+            force_prune=force_prune,
             purged=purged,
         )
         result.measurements = keys
@@ -168,7 +172,7 @@ def purge_campaigns(
 ) -> PipelineResult:
     """``cyclebench purge --campaign``: remove whole campaigns from the warehouse (never a landing
     file), drop their partitions, and refresh the cross-fuel tables, the report and the views."""
-    from assets.partitions import MEASUREMENT_PARTITIONS_NAME
+    from assets.partitions import MEASUREMENT_PARTITIONS_NAME, log_removal
     from assets.storage.landing import purge_campaign
 
     warehouse = Path(warehouse_root())
@@ -179,6 +183,8 @@ def purge_campaigns(
 
     for campaign in campaigns:
         keys = purge_campaign(str(warehouse), campaign)
+        for key in keys:
+            log_removal(str(warehouse), key, f"cyclebench purge --campaign {campaign}")
         for key in instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME):
             if key.partition("/")[0] == campaign:
                 instance.delete_dynamic_partition(MEASUREMENT_PARTITIONS_NAME, key)

@@ -114,19 +114,26 @@ def cmd_run(args: argparse.Namespace, *, demo: bool = False) -> int:
         Path(args.vehicle) if args.vehicle else None,
         getattr(args, "min_cycles", None),
     )
+    if getattr(args, "force_prune", False) and not getattr(args, "prune", False):
+        raise UsageError("--force-prune only goes with --prune")
+    from assets.partitions import PruneRefused
     from assets.pipeline_run import print_summary, run_pipeline
 
     started = time.perf_counter()
     check_vehicle()
     if not bench:
         _progress("no --landing (nor CYCLEBENCH_LANDING): the drive-cycle half alone")
-    result = run_pipeline(
-        synthesize=demo,
-        progress=_progress,
-        seed=getattr(args, "seed", 0),
-        bench=bench,
-        prune=getattr(args, "prune", False),
-    )
+    try:
+        result = run_pipeline(
+            synthesize=demo,
+            progress=_progress,
+            seed=getattr(args, "seed", 0),
+            bench=bench,
+            prune=getattr(args, "prune", False),
+            force_prune=getattr(args, "force_prune", False),
+        )
+    except PruneRefused as exc:
+        raise UsageError(str(exc)) from exc
     if not (warehouse / "warehouse.duckdb").exists():  # the drive-cycle half failed on a fresh one
         for failure in result.failures:
             print(f"FAILED {failure}", file=sys.stderr)
@@ -347,7 +354,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--prune",
         action="store_true",
         help="also remove from the warehouse every campaign whose folder is no longer in the "
-        "landing (never a landing file)",
+        "landing (never a landing file); refused over an empty or unreadable landing, or when it "
+        "would remove more than half of the warehouse's measurements at once",
+    )
+    run.add_argument(
+        "--force-prune",
+        action="store_true",
+        help="with --prune: remove those campaigns even when that empties the warehouse or most "
+        "of it (every removal is listed and logged in <warehouse>/removals.jsonl)",
     )
     run.set_defaults(func=cmd_run)
 

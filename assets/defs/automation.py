@@ -41,7 +41,7 @@ import dagster as dg
 
 from assets import environment
 from assets.defs.jobs import bench_job, cross_fuel_job
-from assets.partitions import MEASUREMENT_PARTITIONS_NAME, measurement_partitions
+from assets.partitions import MEASUREMENT_PARTITIONS_NAME, log_removal, measurement_partitions
 from assets.resources import CyclebenchSettings
 from assets.storage.landing import forget_measurement
 from assets.storage.processed import measurement_fingerprint, plan_tick
@@ -158,6 +158,7 @@ def landing_sensor(
     # rows go now; a campaign folder that is gone (unmounted) keeps everything
     for key in plan.gone:
         forget_measurement(settings.warehouse, key)
+        log_removal(settings.warehouse, key, "folder removed from the landing (landing_sensor)")
         context.log.info(f"{key}: folder removed from the landing; its rows are removed")
     requests = []
     if plan.new:

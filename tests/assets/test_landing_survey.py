@@ -4,6 +4,7 @@ measurement loses, and that an emptied or unmounted landing removes nothing."""
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from pathlib import Path
@@ -13,7 +14,12 @@ import polars as pl
 import pytest
 
 from assets.defs.automation import measurement_fingerprint
-from assets.partitions import MEASUREMENT_PARTITIONS_NAME, register_measurements
+from assets.partitions import (
+    MEASUREMENT_PARTITIONS_NAME,
+    REMOVALS_LOG,
+    PruneRefused,
+    register_measurements,
+)
 from assets.storage.landing import (
     landing_keys,
     landing_refusals,
@@ -143,6 +149,66 @@ def test_a_removed_measurement_is_purged_only_while_its_campaign_folder_is_there
     )
     assert purged == ["c/y"]
     assert warehouse_keys(str(wh)) == {"a/m1"}
+    logged = [json.loads(line) for line in (wh / REMOVALS_LOG).read_text().splitlines()]
+    assert [(r["key"], r["reason"].split(":")[0]) for r in logged] == [
+        ("a/m2", f"no longer in {landing}"),
+        ("b/x", f"no longer in {landing}"),
+        ("c/y", "--prune"),
+    ]
+    assert any("removed campaign c from the warehouse (--prune): 1 measurements, c/y" in line
+               for line in lines)  # fmt: skip
+
+
+def prune(instance: dg.DagsterInstance, landing: Path, wh: Path, force: bool = False) -> list[str]:
+    purged: list[str] = []
+    register_measurements(
+        instance,
+        landing,
+        progress=lambda _: None,
+        warehouse=str(wh),
+        prune_campaigns=True,
+        force_prune=force,
+        purged=purged,
+    )
+    return purged
+
+
+@pytest.mark.parametrize("landing_state", ["empty", "missing"])
+def test_a_prune_over_an_empty_or_unmounted_landing_removes_nothing(
+    tmp_path: Path, landing_state: str
+) -> None:
+    wh, landing = tmp_path / "wh", tmp_path / "landing"
+    if landing_state == "empty":
+        landing.mkdir()
+    keys = ["golf/m1", "golf/m2", "polo/m1"]
+    fake_warehouse(wh, keys)
+    instance = dg.DagsterInstance.ephemeral()
+    with pytest.raises(PruneRefused) as refused:
+        prune(instance, landing, wh)
+    message = str(refused.value)
+    assert str(landing) in message and "no complete measurement" in message
+    assert "golf (2), polo (1)" in message and "--force-prune" in message
+    assert warehouse_keys(str(wh)) == set(keys)
+    assert not (wh / REMOVALS_LOG).exists()
+    # forced: removed, each removal logged
+    assert prune(instance, landing, wh, force=True) == keys
+    assert warehouse_keys(str(wh)) == set()
+    logged = [json.loads(line)["key"] for line in (wh / REMOVALS_LOG).read_text().splitlines()]
+    assert logged == keys
+
+
+def test_a_prune_that_would_remove_most_of_the_warehouse_is_refused(tmp_path: Path) -> None:
+    wh, landing = tmp_path / "wh", tmp_path / "landing"
+    campaign(landing, "a", "m1")
+    fake_warehouse(wh, ["a/m1", "b/m1", "b/m2"])  # the prune would remove 2 of 3
+    instance = dg.DagsterInstance.ephemeral()
+    with pytest.raises(PruneRefused, match=r"remove 2 of the warehouse's 3 measurements"):
+        prune(instance, landing, wh)
+    assert warehouse_keys(str(wh)) == {"a/m1", "b/m1", "b/m2"}
+    fake_warehouse(wh, ["a/m2"])  # half of it or less goes without a word
+    measurement(landing / "a" / "m2")
+    assert prune(instance, landing, wh) == ["b/m1", "b/m2"]
+    assert warehouse_keys(str(wh)) == {"a/m1", "a/m2"}
 
 
 def test_purge_campaign_removes_its_report_and_figures_only(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from campaigns import ProcessedCampaign
 from pipeline_cli import cli
 
 from assets.storage.views import rebuild_views
@@ -196,3 +197,23 @@ def test_help_describes_the_new_command_and_options(tmp_path: Path) -> None:
     assert "--prune" in run_help and "drive-cycle half" in run_help
     purge_help = " ".join(cli("purge", "--help", cwd=tmp_path).stdout.split())
     assert "--campaign" in purge_help and "landing folder is not touched" in purge_help
+
+
+def test_a_prune_over_an_empty_landing_is_refused_and_removes_nothing(
+    processed_campaign_copy: ProcessedCampaign, tmp_path: Path
+) -> None:
+    from assets.storage.landing import warehouse_keys
+
+    wh = processed_campaign_copy.wh
+    before = warehouse_keys(str(wh))
+    assert before
+    empty = tmp_path / "unmounted-share"
+    empty.mkdir()
+    result = cli("run", "--warehouse", str(wh), "--landing", str(empty), "--prune", cwd=tmp_path)
+    one_line_error(result, "--prune", str(empty), "no complete measurement", "--force-prune")
+    assert warehouse_keys(str(wh)) == before
+    assert not (wh / "removals.jsonl").exists()
+    alone = cli(
+        "run", "--warehouse", str(wh), "--landing", str(empty), "--force-prune", cwd=tmp_path
+    )
+    one_line_error(alone, "--force-prune only goes with --prune")
