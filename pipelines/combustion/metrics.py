@@ -46,7 +46,7 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.combustion._kernels import _metrics_kernel
+from pipelines.combustion._kernels import KernelArrays, KernelParams, metrics_kernel
 from pipelines.combustion.gas_properties import ChargeProperties
 from pipelines.combustion.geometry import (
     CylinderGeometry,
@@ -475,17 +475,50 @@ def cycle_metrics(
         )  # fmt: skip
     else:
         wall_const = cfg.wall_heat_scale * 130.0 * (sp + 1.4) ** 0.8
+    arrays = KernelArrays(
+        v=v,
+        dv=dv,
+        lnv=lnv,
+        area=area,
+        v_pow=v_m006,
+        v_m055=v_m055,
+        p_mot_shape=p_mot_shape,
+        sos=sos_arr,
+        zi=zi,
+        fb_coef=fb_coef,
+    )
+    params = KernelParams(
+        h=float(h),
+        full=bool(full),
+        ig0=int(ig0),
+        ig1=int(ig1),
+        i0=int(i0),
+        i1=int(i1),
+        pad=int(pad),
+        do_filter=sections is not None,
+        gamma_const=float(cfg.gamma),
+        brunt=cfg.gamma_model == "brunt",
+        wall=wall,
+        p_mot_scaled=scaled,
+        t_ivc=float(t_ivc),
+        t_wall=float(cfg.wall_temperature_k),
+        wall_const=float(wall_const),
+        c1sp=float(cfg.woschni_c1 * sp),
+        c2vd=float(cfg.woschni_c2 * geometry.displacement_m3),
+        s_per_deg=1.0 / (6.0 * float(speed_rpm)),
+        vd=float(geometry.displacement_m3),
+        phi0=float(phi[0]),
+        legacy_gross=cfg.wall_heat is not None,
+        fuel_burn=bool(cfg.fuel_burn),
+        dh_ref=float(dh_ref),
+        r_u=float(r_u),
+        r_b=float(r_b),
+        burn_iterations=int(cfg.burn_iterations),
+        soc_start=max(s0, 0),
+        soc_fraction=float(cfg.soc_rate_threshold_fraction),
+    )
     out = np.empty((p2.shape[0], _N_MET))
-    _metrics_kernel(
-        p2, v, dv, lnv, h, full, ig0, ig1, i0, i1, pad, sos_arr, zi, sections is not None,
-        float(cfg.gamma), cfg.gamma_model == "brunt", wall, p_mot_shape, scaled,
-        area, v_m006, v_m055, float(t_ivc),
-        cfg.gas_constant_j_per_kgk, cfg.wall_temperature_k, wall_const,
-        cfg.woschni_c1 * sp, cfg.woschni_c2 * geometry.displacement_m3, 1.0 / (6.0 * speed_rpm),
-        geometry.displacement_m3, float(phi[0]), cfg.wall_heat is not None, cfg.fuel_burn,
-        fb_coef, dh_ref, r_u, r_b, int(cfg.burn_iterations), max(s0, 0),
-        float(cfg.soc_rate_threshold_fraction), out,
-    )  # fmt: skip
+    metrics_kernel(p2, arrays, params, out)
     shape = p_in.shape[:-1]
     return {name: out[:, k].reshape(shape) for name, k in _COL.items()}
 
