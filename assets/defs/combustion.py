@@ -4,6 +4,7 @@ measurement) and ``combustion_metrics_per_cycle`` (every valid cycle)."""
 
 import base64
 import dataclasses
+import typing
 
 import dagster as dg
 import numpy as np
@@ -73,40 +74,80 @@ from pipelines.exhaust.uncertainty import uncertainty_spec
 from pipelines.report.figures_measurement import measurement_thumbnail_svg
 from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
-_HR = HeatReleaseConfig()
+_D = typing.TypeVar("_D")
+
+SETTINGS_FIELDS = frozenset(
+    {
+        "gamma_model",
+        "gamma",
+        "wall_heat",
+        "wall_temperature_k",
+        "filter_kind",
+        "filter_cutoff_per_deg",
+        "ivc_deg",
+        "evo_deg",
+        "fuel_burn",
+        "soc_search_start_deg",
+        "soc_rate_threshold_fraction",
+    }
+)
+"""The fields of ``HeatReleaseConfig`` a run sets as the asset config of ``heat_release`` and
+``combustion_metrics`` (an interface: the launchpad's keys and defaults; a field named here
+appears with the dataclass's type and default, nothing else to add)."""
 
 
-class HeatReleaseSettings(dg.Config):
+def _settings_type(annotation: object) -> tuple[object, bool]:
+    """(the Dagster config type of a dataclass field's type, whether "" stands for None): a
+    ``Literal`` becomes its string (the dataclass validates it and names the choices), a
+    ``Literal | None`` a string with "" for None; other types stay as they are."""
+    args = typing.get_args(annotation)
+    choices = [a for a in args if a is not type(None)]
+    if typing.get_origin(annotation) is typing.Literal:
+        return str, False
+    if len(choices) == 1 and len(args) == 2 and typing.get_origin(choices[0]) is typing.Literal:
+        return str, True
+    return annotation, False
+
+
+def _config_from_dataclass(source: type, names: frozenset[str]) -> type[dg.Config]:
+    """A Dagster config class with the fields ``names`` of the dataclass ``source``, in its
+    order, with its defaults (:func:`_settings_type` for the types)."""
+    hints = typing.get_type_hints(source)
+    defaults = source()
+    annotations: dict[str, object] = {}
+    namespace: dict[str, object] = {"__module__": __name__, "__annotations__": annotations}
+    for f in dataclasses.fields(source):
+        if f.name in names:
+            tp, empty_is_none = _settings_type(hints[f.name])
+            default = getattr(defaults, f.name)
+            annotations[f.name] = tp
+            namespace[f.name] = "" if empty_is_none and default is None else default
+    missing = names - annotations.keys()
+    if missing:
+        raise TypeError(f"{source.__name__} has no field(s) {sorted(missing)}")
+    # (the class statement's own call: dg.Config's metaclass makes the pydantic fields)
+    return type(dg.Config)(f"_{source.__name__}Fields", (dg.Config,), namespace)
+
+
+def _dataclass_from_config(source: type[_D], config: dg.Config) -> _D:
+    """The dataclass ``source`` of a config class made by :func:`_config_from_dataclass` ("" back
+    to None where it stands for None; the fields not in the config at their defaults)."""
+    hints = typing.get_type_hints(source)
+    values = {
+        name: None if value == "" and _settings_type(hints[name])[1] else value
+        for name, value in config.model_dump().items()
+    }
+    return source(**values)
+
+
+class HeatReleaseSettings(_config_from_dataclass(HeatReleaseConfig, SETTINGS_FIELDS)):
     """Analysis settings; every default is ``pipelines.combustion.heat_release.HeatReleaseConfig``'s: gamma
     constant 1.35 or Brunt gamma(T); optional Woschni/Hohenberg wall heat for gross heat release;
     a zero-phase Butterworth low-pass before differentiation; the closed part IVC..EVO."""
 
-    gamma_model: str = _HR.gamma_model
-    gamma: float = _HR.gamma
-    wall_heat: str = _HR.wall_heat or ""
-    wall_temperature_k: float = _HR.wall_temperature_k
-    filter_kind: str = _HR.filter_kind
-    filter_cutoff_per_deg: float = _HR.filter_cutoff_per_deg
-    ivc_deg: float = _HR.ivc_deg
-    evo_deg: float = _HR.evo_deg
-    fuel_burn: bool = _HR.fuel_burn
-    soc_search_start_deg: float = _HR.soc_search_start_deg
-    soc_rate_threshold_fraction: float = _HR.soc_rate_threshold_fraction
-
     def heat_release_config(self) -> HeatReleaseConfig:
-        return HeatReleaseConfig(
-            gamma_model=self.gamma_model,  # type: ignore[arg-type]
-            gamma=self.gamma,
-            wall_heat=self.wall_heat or None,  # type: ignore[arg-type]
-            wall_temperature_k=self.wall_temperature_k,
-            filter_kind=self.filter_kind,  # type: ignore[arg-type]
-            filter_cutoff_per_deg=self.filter_cutoff_per_deg,
-            ivc_deg=self.ivc_deg,
-            evo_deg=self.evo_deg,
-            fuel_burn=self.fuel_burn,
-            soc_search_start_deg=self.soc_search_start_deg,
-            soc_rate_threshold_fraction=self.soc_rate_threshold_fraction,
-        )
+        """The dataclass of these settings (the others at their defaults); it validates them."""
+        return _dataclass_from_config(HeatReleaseConfig, self)
 
 
 def _first(frame: pl.DataFrame | None, col: str) -> float | None:

@@ -41,6 +41,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -388,14 +389,14 @@ def _polytropic_shape(
 
 @functools.lru_cache(maxsize=64)
 def _filter_sections(
-    h: float, kind: str, order: int, cutoff_per_deg: float
+    h: float, kind: Literal["butterworth", "none"], order: int, cutoff_per_deg: float
 ) -> tuple[FloatArray, FloatArray] | None:
     """The kernel's filter: the sections of :func:`pipelines.combustion.heat_release.lowpass_sos` and their
     steady state ``sosfilt_zi`` (None = no filter). Cached (internal, only read by the kernel):
     designing them takes about a millisecond, as long as filtering some fifty cycles."""
     cfg = HeatReleaseConfig(
         filter_kind=kind, filter_order=order, filter_cutoff_per_deg=cutoff_per_deg
-    )  # type: ignore[arg-type]
+    )
     sos = lowpass_sos(h, cfg)
     if sos is None:
         return None
@@ -575,15 +576,16 @@ def analyse_cycles(
     """Per-cycle metrics (``per_cycle`` has a ``cycle`` column, 1-based), the metrics of the
     ensemble-averaged cycle (the paper's analysis) and the statistics over the cycles."""
     p = np.atleast_2d(np.asarray(pressure_pa, dtype=np.float64))
-    kw = {
-        "speed_rpm": speed_rpm,
-        "intake_temperature_k": intake_temperature_k,
-        "config": config,
-        "motored_pressure_pa": motored_pressure_pa,
-        "charge": charge,
-    }
-    per = cycle_metrics(crank_deg, p, geometry, **kw)  # type: ignore[arg-type]
-    mean = cycle_metrics(crank_deg, p.mean(axis=0), geometry, **kw)  # type: ignore[arg-type]
+    metrics = functools.partial(
+        cycle_metrics,
+        speed_rpm=speed_rpm,
+        intake_temperature_k=intake_temperature_k,
+        config=config,
+        motored_pressure_pa=motored_pressure_pa,
+        charge=charge,
+    )
+    per = metrics(crank_deg, p, geometry)
+    mean = metrics(crank_deg, p.mean(axis=0), geometry)
     frame = pl.DataFrame({"cycle": np.arange(1, p.shape[0] + 1), **per})
     return CombustionAnalysis(
         mean_cycle={k: float(x) for k, x in mean.items()},
