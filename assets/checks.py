@@ -22,16 +22,8 @@ from typing import Any
 import dagster as dg
 import numpy as np
 import polars as pl
-from dagster._core.definitions.asset_checks.asset_check_evaluation import (
-    AssetCheckEvaluationTargetMaterializationData,
-)
-from dagster._core.events import (
-    DagsterEvent,
-    DagsterEventBatchMetadata,
-    DagsterEventType,
-    generate_event_batch_id,
-)
 
+from assets.dagster_internals import emit_check_evaluations, target_materializations
 from assets.storage.landing import load_measurement
 from pipelines.errors import BenchDataError
 
@@ -83,27 +75,11 @@ def _metadata_value(value: Any) -> Any:
 
 def _target_materializations(
     instance: dg.DagsterInstance, asset_key: dg.AssetKey, keys: Sequence[str]
-) -> dict[str, AssetCheckEvaluationTargetMaterializationData]:
+) -> dict[str, Any]:
     """The latest materialization of each partition ``keys`` of ``asset_key`` (two queries): an
     evaluation names the one it checked, so the UI counts it current until the partition is
-    materialised again."""
-    ids = instance.event_log_storage.get_latest_storage_id_by_partition(
-        asset_key, DagsterEventType.ASSET_MATERIALIZATION, set(keys)
-    )
-    if not ids:
-        return {}
-    records = instance.fetch_materializations(
-        dg.AssetRecordsFilter(asset_key=asset_key, storage_ids=list(ids.values())),
-        limit=len(ids),
-    ).records
-    by_id = {r.storage_id: r for r in records}
-    return {
-        key: AssetCheckEvaluationTargetMaterializationData(
-            storage_id=sid, run_id=by_id[sid].run_id, timestamp=by_id[sid].timestamp
-        )
-        for key, sid in ids.items()
-        if sid in by_id
-    }
+    materialised again (Dagster's private type: :mod:`assets.dagster_internals`)."""
+    return target_materializations(instance, asset_key, keys)
 
 
 def other_modes(
@@ -170,29 +146,9 @@ def record_per_measurement(
 def emit_evaluations(
     context: dg.AssetCheckExecutionContext, evaluations: Sequence[dg.AssetCheckEvaluation]
 ) -> None:
-    """Log ``evaluations`` as the step's events, as ``context.log_event`` does, but handed to the
-    event log as one batch (Dagster's batch metadata, as it does for the materialisations of a
-    run over many partitions): with ``DAGSTER_EVENT_BATCH_SIZE`` set (cyclebench's instance sets
-    it) they are stored in one transaction instead of one per evaluation. They come out in the
-    step's event stream before the run's verdict, as logged events do."""
-    if not evaluations:
-        return
-    op_context = context.op_execution_context
-    step_context = op_context.get_step_execution_context()
-    batch_id, last = generate_event_batch_id(), len(evaluations) - 1
-    for i, evaluation in enumerate(evaluations):
-        event = DagsterEvent.from_step(
-            event_type=DagsterEventType.ASSET_CHECK_EVALUATION,
-            step_context=step_context,
-            event_specific_data=evaluation,
-            message=f"Asset check '{evaluation.check_name}' on "
-            f"'{evaluation.asset_key.to_user_string()}' "
-            + ("passed" if evaluation.passed else "did not pass")
-            + f" for partition '{evaluation.partition}'.",
-            batch_metadata=DagsterEventBatchMetadata(batch_id, i == last),
-        )
-        # the list OpExecutionContext.log_event appends to; consumed before the next output
-        op_context._events.append(event)
+    """Log ``evaluations`` as the step's events, as ``context.log_event`` does, handed to the
+    event log as one batch (:func:`assets.dagster_internals.emit_check_evaluations`)."""
+    emit_check_evaluations(context, evaluations)
 
 
 def nothing_to_check(

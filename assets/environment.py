@@ -39,6 +39,9 @@ VARIABLES: dict[str, Variable] = {
     "CYCLEBENCH_EXECUTOR": Variable("in_process", "in_process, multiprocess or dask"),
     "CYCLEBENCH_MAX_CONCURRENT": Variable("2", "steps at once with the multiprocess executor"),
     "CYCLEBENCH_DASK_ADDRESS": Variable("", "tcp://host:8786 of a Dask scheduler; empty = local"),
+    "CYCLEBENCH_POSTGRES_URL": Variable(
+        "", "postgresql://user:password@host:5432/db of a lab server's instance; empty = SQLite"
+    ),
     "CYCLEBENCH_HANDOVER_MB": Variable("", "hand-over cache; empty = RAM/4, at most 4 GiB"),
     "CYCLEBENCH_FIGURE_DPI": Variable("300", "resolution of every figure's PNG, 50-1200 dpi"),
     "CYCLEBENCH_FIGURE_FORMATS": Variable(

@@ -35,7 +35,6 @@ import hashlib
 import json
 import time
 from datetime import UTC, datetime
-from typing import TYPE_CHECKING
 
 import dagster as dg
 
@@ -45,9 +44,6 @@ from assets.partitions import MEASUREMENT_PARTITIONS_NAME, measurement_partition
 from assets.resources import CyclebenchSettings
 from assets.storage.landing import forget_measurement
 from assets.storage.processed import measurement_fingerprint, plan_tick
-
-if TYPE_CHECKING:
-    from dagster._core.storage.dagster_run import RunRecord
 
 __all__ = [
     "cross_fuel_after_bench",
@@ -89,12 +85,12 @@ def _range_request(
     )
 
 
-def _started_at(record: "RunRecord") -> float:
+def _started_at(record: dg.RunRecord) -> float:
     """When a run started (its creation time if it never started), in epoch seconds."""
     return record.start_time or record.create_timestamp.timestamp()
 
 
-def _ended_at(record: "RunRecord") -> float:
+def _ended_at(record: dg.RunRecord) -> float:
     return record.end_time or record.update_timestamp.timestamp()
 
 
@@ -188,13 +184,12 @@ def landing_sensor(
 
 def sensor_cursor(instance: dg.DagsterInstance) -> dict[str, str]:
     """The ``landing_sensor`` cursor stored in ``instance`` ({} when it never ticked)."""
-    from dagster._core.scheduler.instigation import InstigatorType
-
     cursor: dict[str, str] = {}
-    for state in instance.all_instigator_state(instigator_type=InstigatorType.SENSOR):
-        data = state.instigator_data
-        text = getattr(data, "cursor", None)
-        if state.name == landing_sensor.name and text:
+    for state in instance.all_instigator_state():
+        if state.name != landing_sensor.name or state.instigator_type.value != "SENSOR":
+            continue
+        text = getattr(state.instigator_data, "cursor", None)
+        if text:
             cursor.update(json.loads(text))
     return cursor
 

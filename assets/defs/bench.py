@@ -22,6 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from assets.checks import nothing_to_check, record_per_measurement
+from assets.dagster_internals import partition_metadata_adder
 from assets.io_manager import arrow_table_schema
 from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
@@ -277,22 +278,9 @@ def add_partition_metadata(
 def _partition_metadata_adder(
     context: dg.AssetExecutionContext,
 ) -> Callable[[dict[str, object], dg.AssetKey, str], None]:
-    """``context.add_asset_metadata(metadata, asset_key, partition_key)``, the same call without
-    its per-call check that the partition is in the run (which reads every dynamic partition from
-    the instance again: about 10 ms a call, 300 calls for the demo's bench run; the keys here
-    are the run's own). Falls back to the public call where Dagster's internals differ."""
-    step = getattr(context.op_execution_context, "_step_execution_context", None)
-    if step is None or not hasattr(step, "_metadata_accumulator"):
-        return lambda meta, asset_key, key: context.add_asset_metadata(
-            meta, asset_key=asset_key, partition_key=key
-        )
-
-    def add(meta: dict[str, object], asset_key: dg.AssetKey, key: str) -> None:
-        step._metadata_accumulator = step._metadata_accumulator.with_additional_asset_metadata(
-            asset_key=asset_key, partition_key=key, metadata=meta
-        )
-
-    return add
+    """``context.add_asset_metadata(metadata, asset_key, partition_key)`` without its per-call
+    partition check (:func:`assets.dagster_internals.partition_metadata_adder`)."""
+    return partition_metadata_adder(context)
 
 
 def _shown(value: object) -> bool:

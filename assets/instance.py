@@ -1,0 +1,97 @@
+"""The Dagster instance the CLI and the UI share: ``$DAGSTER_HOME`` if set, else
+``<warehouse>/.dagster`` (so runs made by ``cyclebench run`` show in ``cyclebench ui``).
+
+Two kinds, chosen by ``$CYCLEBENCH_POSTGRES_URL`` each time a cyclebench command starts:
+
+- unset (the default, one machine): everything in SQLite files under the home, the event log
+  through :class:`assets.dagster_internals.PooledSqliteEventLogStorage` (Dagster's files, stored
+  several times cheaper);
+- ``postgresql://user:password@host:5432/db`` (a lab server): run storage, event log and
+  schedule/sensor storage in that PostgreSQL database through ``dagster-postgres``. The
+  ``dagster.yaml`` names the variable, never its value (Dagster reads it as the instance loads),
+  so the password stays out of the file. ``docs/deploy.md`` says how to set one up.
+
+Both use the queued run coordinator (at most two runs at once) and store the events Dagster
+hands over in batches (``DAGSTER_EVENT_BATCH_SIZE``) as one write.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from assets import environment
+
+EVENT_BATCH_SIZE = 1000
+"""Events Dagster hands to the storage at once (``DAGSTER_EVENT_BATCH_SIZE``)."""
+POSTGRES_URL_VARIABLE = "CYCLEBENCH_POSTGRES_URL"
+
+_COMMON = """\
+telemetry:
+  enabled: false
+nux:
+  enabled: false
+run_coordinator:
+  module: dagster
+  class: QueuedRunCoordinator
+  config:
+    max_concurrent_runs: 2
+    dequeue_interval_seconds: 1
+"""
+
+SQLITE_YAML_TEMPLATE = (
+    "# written by cyclebench: local instance, telemetry off, no onboarding pop-up, pooled SQLite"
+    " event log (assets/dagster_internals.py)\n"
+    + _COMMON
+    + """\
+event_log_storage:
+  module: assets.dagster_internals
+  class: PooledSqliteEventLogStorage
+  config:
+    base_dir: {home}/history/runs
+"""
+)
+
+POSTGRES_YAML = (
+    "# written by cyclebench: lab-server instance, runs, event log and schedules on PostgreSQL"
+    f" (${POSTGRES_URL_VARIABLE}), telemetry off, no onboarding pop-up\n"
+    + _COMMON
+    + f"""\
+storage:
+  postgres:
+    postgres_url:
+      env: {POSTGRES_URL_VARIABLE}
+"""
+)
+
+
+def postgres_url() -> str:
+    """``$CYCLEBENCH_POSTGRES_URL`` (empty: the SQLite instance)."""
+    return environment.value(POSTGRES_URL_VARIABLE)
+
+
+def dagster_yaml(home: Path, postgres: bool | None = None) -> str:
+    """The instance configuration cyclebench writes into ``home`` (``$DAGSTER_HOME``): on
+    PostgreSQL when ``postgres`` (by default: when ``$CYCLEBENCH_POSTGRES_URL`` is set)."""
+    if postgres is None:
+        postgres = bool(postgres_url())
+    if postgres:
+        return POSTGRES_YAML
+    return SQLITE_YAML_TEMPLATE.format(home=home)
+
+
+def ensure_dagster_home(warehouse: Path) -> Path:
+    """Point ``$DAGSTER_HOME`` at the instance (created if missing). A ``dagster.yaml`` written by
+    an earlier cyclebench is brought up to date (to the kind ``$CYCLEBENCH_POSTGRES_URL``
+    chooses); one written by anybody else is left alone."""
+    home = Path(os.environ.get("DAGSTER_HOME") or (warehouse / ".dagster")).resolve()
+    home.mkdir(parents=True, exist_ok=True)
+    cfg = home / "dagster.yaml"
+    wanted = dagster_yaml(home)
+    if not cfg.exists() or (
+        cfg.read_text().startswith("# written by cyclebench") and cfg.read_text() != wanted
+    ):
+        cfg.write_text(wanted)
+    os.environ["DAGSTER_HOME"] = str(home)
+    os.environ.setdefault("DAGSTER_EVENT_BATCH_SIZE", str(EVENT_BATCH_SIZE))
+    return home
