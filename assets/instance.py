@@ -7,7 +7,8 @@ Two kinds, chosen by ``$CYCLEBENCH_POSTGRES_URL`` each time a cyclebench command
   through :class:`assets.dagster_internals.PooledSqliteEventLogStorage` (Dagster's files, stored
   several times cheaper);
 - ``postgresql://user:password@host:5432/db`` (a lab server): run storage, event log and
-  schedule/sensor storage in that PostgreSQL database through ``dagster-postgres``. The
+  schedule/sensor storage in that PostgreSQL database through ``dagster-postgres`` (cyclebench
+  names the psycopg2 driver in the variable for the processes it starts). The
   ``dagster.yaml`` names the variable, never its value (Dagster reads it as the instance loads),
   so the password stays out of the file. ``docs/deploy.md`` says how to set one up.
 
@@ -70,6 +71,15 @@ def postgres_url() -> str:
     return environment.value(POSTGRES_URL_VARIABLE)
 
 
+def sqlalchemy_postgres_url(url: str) -> str:
+    """``url`` with the driver Dagster's PostgreSQL storage is installed with (psycopg2):
+    ``postgresql://`` (and ``postgres://``) name psycopg 3 for SQLAlchemy 2.1, which is not."""
+    for plain in ("postgresql://", "postgres://"):
+        if url.startswith(plain):
+            return "postgresql+psycopg2://" + url[len(plain) :]
+    return url
+
+
 def dagster_yaml(home: Path, postgres: bool | None = None) -> str:
     """The instance configuration cyclebench writes into ``home`` (``$DAGSTER_HOME``): on
     PostgreSQL when ``postgres`` (by default: when ``$CYCLEBENCH_POSTGRES_URL`` is set)."""
@@ -93,5 +103,9 @@ def ensure_dagster_home(warehouse: Path) -> Path:
     ):
         cfg.write_text(wanted)
     os.environ["DAGSTER_HOME"] = str(home)
+    if (
+        url := postgres_url()
+    ):  # read by Dagster as the instance loads, here and in the UI's processes
+        os.environ[POSTGRES_URL_VARIABLE] = sqlalchemy_postgres_url(url)
     os.environ.setdefault("DAGSTER_EVENT_BATCH_SIZE", str(EVENT_BATCH_SIZE))
     return home

@@ -1,0 +1,218 @@
+"""The lab server's instance on PostgreSQL (docs/deploy.md): ``cyclebench ui`` with
+``$CYCLEBENCH_POSTGRES_URL`` set keeps its runs, event log and sensor state in that database.
+
+Against a throwaway database created in the server ``$CYCLEBENCH_TEST_POSTGRES_URL`` names
+(``.ci/run`` starts Debian's postgresql and sets it; without it these tests skip, unless
+``$CYCLEBENCH_EXPECT_POSTGRES=1`` says a server was expected, and then they fail). One UI server
+over the small campaign's landing and an empty warehouse: ``landing_sensor`` switched on through
+GraphQL must start one ``bench_job`` run for the three new measurements; then two ``bench_job``
+runs launched together (the queued run coordinator allows two at once) must both succeed while
+running at the same time; and the runs the UI lists must be the rows of the database's ``runs``
+table.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from urllib.parse import urlsplit, urlunsplit
+
+import dagster as dg
+import pytest
+from campaigns import SMALL_N_CYCLES, Campaign
+from test_ui_server import free_port, graphql, launch_bench_run, stop_process_group
+
+from assets.instance import POSTGRES_URL_VARIABLE, dagster_yaml, ensure_dagster_home
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("postgres_instance")]
+REPO = Path(__file__).resolve().parents[2]
+SERVER_URL = os.environ.get("CYCLEBENCH_TEST_POSTGRES_URL", "").strip()
+EXPECTED = os.environ.get("CYCLEBENCH_EXPECT_POSTGRES", "") == "1"
+
+RUNS = """{ runsOrError(limit: 100) { ... on Runs { results {
+  runId jobName status startTime endTime tags { key value } } } } }"""
+START_SENSOR = """mutation($s: SensorSelector!) { startSensor(sensorSelector: $s) {
+  __typename ... on Sensor { id sensorState { status } } ... on PythonError { message } } }"""
+STOP_SENSOR = """mutation($id: String) { stopSensor(id: $id) { __typename } }"""
+TICKS = """query($s: SensorSelector!) { sensorOrError(sensorSelector: $s) { ... on Sensor {
+  sensorState { ticks(limit: 20) { status runIds error { message } } } } } }"""
+
+
+def _wait(what: str, until: Callable[[], object], log: Path, timeout_s: float = 300) -> object:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if value := until():
+            return value
+        time.sleep(0.5)
+    raise AssertionError(f"{what}: not within {timeout_s} s\n" + log.read_text()[-6000:])
+
+
+@pytest.fixture(scope="module")
+def postgres_url() -> Iterator[str]:
+    """A fresh database on the test server, dropped afterwards."""
+    if not SERVER_URL:
+        message = "no $CYCLEBENCH_TEST_POSTGRES_URL (.ci/run starts a PostgreSQL server)"
+        if EXPECTED:
+            pytest.fail(message + " although $CYCLEBENCH_EXPECT_POSTGRES=1")
+        pytest.skip(message)
+    import psycopg2
+
+    name = f"cyclebench_test_{uuid.uuid4().hex[:12]}"
+    admin = psycopg2.connect(SERVER_URL)
+    admin.autocommit = True
+    try:
+        with admin.cursor() as cur:
+            cur.execute(f'CREATE DATABASE "{name}"')
+        parts = urlsplit(SERVER_URL)
+        yield urlunsplit(parts._replace(path=f"/{name}"))
+        with admin.cursor() as cur:
+            cur.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+    finally:
+        admin.close()
+
+
+def test_the_yaml_names_the_variable_and_the_instance_is_postgres(
+    tmp_path: Path, postgres_url: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(POSTGRES_URL_VARIABLE, postgres_url)  # restored after the test
+    monkeypatch.setenv("DAGSTER_HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("DAGSTER_EVENT_BATCH_SIZE", raising=False)
+    home = ensure_dagster_home(tmp_path / "wh")
+    text = (home / "dagster.yaml").read_text()
+    assert text == dagster_yaml(home, postgres=True)
+    assert f"env: {POSTGRES_URL_VARIABLE}" in text
+    assert postgres_url not in text and urlsplit(postgres_url).netloc not in text
+    with dg.DagsterInstance.from_config(str(home)) as instance:
+        for storage in (instance.run_storage, instance.event_log_storage):
+            assert type(storage).__module__.startswith("dagster_postgres"), type(storage)
+        assert type(instance.run_coordinator).__name__ == "QueuedRunCoordinator"
+
+
+@pytest.fixture(scope="module")
+def server(
+    tmp_path_factory: pytest.TempPathFactory, small_campaign: Campaign, postgres_url: str
+) -> Iterator[dict]:
+    """``cyclebench ui`` on the PostgreSQL instance: the sensor's run, then two runs at once."""
+    root = tmp_path_factory.mktemp("postgres_instance")
+    wh, log = root / "wh", root / "ui.log"
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
+    env |= {
+        POSTGRES_URL_VARIABLE: postgres_url,
+        "CYCLEBENCH_MIN_CYCLES": str(SMALL_N_CYCLES - 6),  # as tests/system/test_ui_server.py
+        "CYCLEBENCH_SETTLE_S": "0",
+        "CYCLEBENCH_SENSOR_INTERVAL_S": "1",
+        "CYCLEBENCH_CYCLE_FIGURES": "0",
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cyclebench.cli", "ui", "--warehouse", str(wh),
+         "--landing", str(small_campaign.landing), "--port", str(port)],
+        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )  # fmt: skip
+    url = f"http://127.0.0.1:{port}"
+    try:
+
+        def repository() -> dict | None:
+            try:
+                data = graphql(
+                    url,
+                    "{ repositoriesOrError { ... on RepositoryConnection "
+                    "{ nodes { name location { name } } } } }",
+                    timeout=5,
+                )
+            except OSError:
+                assert proc.poll() is None, log.read_text()
+                return None
+            return (data["repositoriesOrError"].get("nodes") or [None])[0]
+
+        repo = _wait("the UI", repository, log, timeout_s=240)
+        assert isinstance(repo, dict)
+        info = {"location": repo["location"]["name"], "repository": repo["name"], "log": log}
+        selector = {
+            "repositoryLocationName": info["location"],
+            "repositoryName": info["repository"],
+            "sensorName": "landing_sensor",
+        }
+        started = graphql(url, START_SENSOR, {"s": selector})["startSensor"]
+        assert started["__typename"] == "Sensor", started
+
+        def sensor_run() -> str | None:
+            ticks = graphql(url, TICKS, {"s": selector})["sensorOrError"]["sensorState"]["ticks"]
+            assert all(t["status"] != "FAILURE" for t in ticks), ticks
+            return next((t["runIds"][0] for t in ticks if t["runIds"]), None)
+
+        sensor_run_id = _wait("a tick that starts a run", sensor_run, log)
+        # off again, so it starts no cross_fuel_job beside the two runs below
+        assert graphql(url, STOP_SENSOR, {"id": started["id"]})["stopSensor"]["__typename"] == (
+            "StopSensorMutationResult"
+        )
+
+        def finished(run_id: str) -> dict | None:
+            run = next((r for r in graphql(url, RUNS)["runsOrError"]["results"]
+                        if r["runId"] == run_id), None)  # fmt: skip
+            return run if run and run["status"] in ("SUCCESS", "FAILURE", "CANCELED") else None
+
+        sensor_run = _wait("the sensor's run", lambda: finished(sensor_run_id), log)
+        fired = sorted(
+            f"{small_campaign.folder.name}/{p.parent.name}"
+            for p in small_campaign.folder.glob("*/measurement.toml")
+            if "motored" not in p.parent.name
+        )
+        results: dict[str, tuple[str, str | None]] = {}
+
+        def launch(key: str) -> None:
+            tags = [{"key": "dagster/partition", "value": key}]
+            results[key] = launch_bench_run(url, info, tags, timeout_s=300)
+
+        import threading
+
+        threads = [threading.Thread(target=launch, args=(k,)) for k in fired[:2]]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        yield {
+            "url": url, "log": log, "sensor_run": sensor_run, "pair": results,
+            "runs": graphql(url, RUNS)["runsOrError"]["results"], "postgres_url": postgres_url,
+        }  # fmt: skip
+    finally:
+        stop_process_group(proc)
+
+
+def test_a_sensor_tick_starts_one_run_for_the_new_measurements(server: dict) -> None:
+    run = server["sensor_run"]
+    assert run["status"] == "SUCCESS", server["log"].read_text()[-4000:]
+    tags = {t["key"]: t["value"] for t in run["tags"]}
+    assert tags.get("dagster/asset_partition_range_start"), tags  # the three new ones at once
+
+
+def test_two_runs_at_once_both_succeed(server: dict) -> None:
+    pair = server["pair"]
+    assert len(pair) == 2
+    assert all(status == "SUCCESS" for _, status in pair.values()), pair
+    ids = {run_id for run_id, _ in pair.values()}
+    a, b = [r for r in server["runs"] if r["runId"] in ids]
+    # each started before the other ended: they ran at the same time
+    assert a["startTime"] < b["endTime"] and b["startTime"] < a["endTime"], (a, b)
+
+
+def test_the_ui_lists_the_runs_of_the_postgres_database(server: dict) -> None:
+    import psycopg2
+
+    with psycopg2.connect(server["postgres_url"]) as con, con.cursor() as cur:
+        cur.execute("SELECT run_id, status FROM runs")
+        stored = dict(cur.fetchall())
+        cur.execute(
+            "SELECT count(*) FROM event_logs WHERE dagster_event_type = 'ASSET_CHECK_EVALUATION'"
+        )
+        (evaluations,) = cur.fetchone()
+    listed = {r["runId"]: r["status"] for r in server["runs"]}
+    assert listed == stored and len(stored) >= 3
+    # the per-measurement check evaluations are in the PostgreSQL event log too
+    assert evaluations > 0
