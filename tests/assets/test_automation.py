@@ -201,9 +201,7 @@ def _run(instance, job: str, status: dg.DagsterRunStatus) -> str:
             step()
 
         return stand_in.execute_in_process(instance=instance, raise_on_error=False).run_id
-    from dagster._core.storage.dagster_run import DagsterRun
-
-    run = DagsterRun(job_name=job, status=status)
+    run = dg.DagsterRun(job_name=job, status=status)
     instance.add_run(run)
     return run.run_id
 

@@ -43,15 +43,14 @@ READ_PARTITION_STATUS = """
 import json, sys, warnings
 warnings.filterwarnings("ignore")
 import dagster as dg
-from dagster._core.definitions.partitions.context import partition_loading_context
-from dagster._core.event_api import PartitionKeyFilter
+from dagster._core.event_api import PartitionKeyFilter  # no public name: the UI's own filter
 from assets.partitions import measurement_partitions
 inst = dg.DagsterInstance.get()
 keys = inst.get_dynamic_partitions("measurement")
 out = {}
 for asset, name in json.loads(sys.argv[1]):
     key = dg.AssetCheckKey(dg.AssetKey(asset), name)
-    with partition_loading_context(dynamic_partitions_store=inst):  # as the UI's partitionStatuses
+    with dg.partition_loading_context(dynamic_partitions_store=inst):  # as the UI's partitionStatuses
         state = inst.event_log_storage.get_asset_check_state([(key, measurement_partitions)])[key]
     status = {s.value: sorted(sub.subset_value.get_partition_keys())
               for s, sub in state.subsets.items() if not sub.is_empty}

@@ -27,7 +27,7 @@ READ_EVALUATIONS = """
 import json, sys, warnings
 warnings.filterwarnings("ignore")
 import dagster as dg
-from dagster._core.event_api import PartitionKeyFilter
+from dagster._core.event_api import PartitionKeyFilter  # no public name: the UI's own filter
 inst = dg.DagsterInstance.get()
 out = {}
 for asset, name in json.loads(sys.argv[1]):

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import dagster as dg
 import pytest
-from dagster._check import CheckError
 
 from assets import sqlite_event_log as cb_instance
 
@@ -125,7 +124,7 @@ def test_batched_events_are_stored_in_one_transaction_each_and_all_of_them(
     other.mkdir()
     (other / "dagster.yaml").write_text(cb_instance.dagster_yaml(other))
     with dg.DagsterInstance.from_config(str(other)) as inst:
-        with pytest.raises(CheckError):
+        with pytest.raises(Exception, match="not an event"):  # Dagster's check of the type
             inst.event_log_storage.store_event_batch([*entries[:10], "not an event"])
         assert inst.all_logs(result.run_id) == []
         assert inst.fetch_materializations(ranged.key, limit=10).records == []

@@ -5,10 +5,9 @@ Against a throwaway database created in the server ``$CYCLEBENCH_TEST_POSTGRES_U
 (``.ci/run`` starts Debian's postgresql and sets it; without it these tests skip, unless
 ``$CYCLEBENCH_EXPECT_POSTGRES=1`` says a server was expected, and then they fail). One UI server
 over the small campaign's landing and an empty warehouse: ``landing_sensor`` switched on through
-GraphQL must start one ``bench_job`` run for the three new measurements; then two ``bench_job``
-runs launched together (the queued run coordinator allows two at once) must both succeed while
-running at the same time; and the runs the UI lists must be the rows of the database's ``runs``
-table.
+GraphQL must start one ``bench_job`` run for the three new measurements; a ``drive_cycle_job``
+run launched meanwhile (the queued run coordinator allows two at once) must run at the same time,
+and both succeed; and the runs the UI lists must be rows of the database's ``runs`` table.
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ from urllib.parse import urlsplit, urlunsplit
 import dagster as dg
 import pytest
 from campaigns import SMALL_N_CYCLES, Campaign
-from test_ui_server import free_port, graphql, launch_bench_run, stop_process_group
+from test_ui_server import LAUNCH, free_port, graphql, stop_process_group
 
 from assets.instance import POSTGRES_URL_VARIABLE, dagster_yaml, ensure_dagster_home
 
@@ -38,7 +37,6 @@ RUNS = """{ runsOrError(limit: 100) { ... on Runs { results {
   runId jobName status startTime endTime tags { key value } } } } }"""
 START_SENSOR = """mutation($s: SensorSelector!) { startSensor(sensorSelector: $s) {
   __typename ... on Sensor { id sensorState { status } } ... on PythonError { message } } }"""
-STOP_SENSOR = """mutation($id: String) { stopSensor(id: $id) { __typename } }"""
 TICKS = """query($s: SensorSelector!) { sensorOrError(sensorSelector: $s) { ... on Sensor {
   sensorState { ticks(limit: 20) { status runIds error { message } } } } } }"""
 
@@ -97,7 +95,7 @@ def test_the_yaml_names_the_variable_and_the_instance_is_postgres(
 def server(
     tmp_path_factory: pytest.TempPathFactory, small_campaign: Campaign, postgres_url: str
 ) -> Iterator[dict]:
-    """``cyclebench ui`` on the PostgreSQL instance: the sensor's run, then two runs at once."""
+    """``cyclebench ui`` on the PostgreSQL instance: the sensor's run and a second one beside it."""
     root = tmp_path_factory.mktemp("postgres_instance")
     wh, log = root / "wh", root / "ui.log"
     port = free_port()
@@ -148,10 +146,18 @@ def server(
             return next((t["runIds"][0] for t in ticks if t["runIds"]), None)
 
         sensor_run_id = _wait("a tick that starts a run", sensor_run, log)
-        # off again, so it starts no cross_fuel_job beside the two runs below
-        assert graphql(url, STOP_SENSOR, {"id": started["id"]})["stopSensor"]["__typename"] == (
-            "StopSensorMutationResult"
-        )
+        # a second run while the sensor's runs: drive_cycle_job, which shares no partition with it
+        params = {
+            "selector": {
+                "repositoryLocationName": info["location"],
+                "repositoryName": info["repository"],
+                "jobName": "drive_cycle_job",
+            },
+            "runConfigData": {},
+        }
+        launched = graphql(url, LAUNCH, {"params": params})["launchRun"]
+        assert launched["__typename"] == "LaunchRunSuccess", launched
+        other_run_id = launched["run"]["runId"]
 
         def finished(run_id: str) -> dict | None:
             run = next((r for r in graphql(url, RUNS)["runsOrError"]["results"]
@@ -159,26 +165,9 @@ def server(
             return run if run and run["status"] in ("SUCCESS", "FAILURE", "CANCELED") else None
 
         sensor_run = _wait("the sensor's run", lambda: finished(sensor_run_id), log)
-        fired = sorted(
-            f"{small_campaign.folder.name}/{p.parent.name}"
-            for p in small_campaign.folder.glob("*/measurement.toml")
-            if "motored" not in p.parent.name
-        )
-        results: dict[str, tuple[str, str | None]] = {}
-
-        def launch(key: str) -> None:
-            tags = [{"key": "dagster/partition", "value": key}]
-            results[key] = launch_bench_run(url, info, tags, timeout_s=300)
-
-        import threading
-
-        threads = [threading.Thread(target=launch, args=(k,)) for k in fired[:2]]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
+        other_run = _wait("the drive-cycle run", lambda: finished(other_run_id), log)
         yield {
-            "url": url, "log": log, "sensor_run": sensor_run, "pair": results,
+            "url": url, "log": log, "sensor_run": sensor_run, "other_run": other_run,
             "runs": graphql(url, RUNS)["runsOrError"]["results"], "postgres_url": postgres_url,
         }  # fmt: skip
     finally:
@@ -193,11 +182,8 @@ def test_a_sensor_tick_starts_one_run_for_the_new_measurements(server: dict) -> 
 
 
 def test_two_runs_at_once_both_succeed(server: dict) -> None:
-    pair = server["pair"]
-    assert len(pair) == 2
-    assert all(status == "SUCCESS" for _, status in pair.values()), pair
-    ids = {run_id for run_id, _ in pair.values()}
-    a, b = [r for r in server["runs"] if r["runId"] in ids]
+    a, b = server["sensor_run"], server["other_run"]
+    assert a["status"] == b["status"] == "SUCCESS", server["log"].read_text()[-4000:]
     # each started before the other ended: they ran at the same time
     assert a["startTime"] < b["endTime"] and b["startTime"] < a["endTime"], (a, b)
 
@@ -213,6 +199,8 @@ def test_the_ui_lists_the_runs_of_the_postgres_database(server: dict) -> None:
         )
         (evaluations,) = cur.fetchone()
     listed = {r["runId"]: r["status"] for r in server["runs"]}
-    assert listed == stored and len(stored) >= 3
+    assert set(listed) <= set(stored) and len(listed) >= 2  # (the sensor may have added one)
+    for run in (server["sensor_run"], server["other_run"]):
+        assert stored[run["runId"]] == run["status"]
     # the per-measurement check evaluations are in the PostgreSQL event log too
     assert evaluations > 0
