@@ -36,6 +36,9 @@ from campaigns import (
 os.environ.setdefault("CYCLEBENCH_FIGURE_DPI", "100")
 os.environ.setdefault("CYCLEBENCH_FIGURE_FORMATS", "png")
 os.environ.setdefault("CYCLEBENCH_CYCLE_FIGURES", "0")  # on for the shared processed campaign
+# the tests' instances are their own SQLite files, never a lab's PostgreSQL database (the tests of
+# the PostgreSQL instance create a throwaway one on $CYCLEBENCH_TEST_POSTGRES_URL)
+os.environ.pop("CYCLEBENCH_POSTGRES_URL", None)
 
 
 def pytest_configure(config: pytest.Config) -> None:

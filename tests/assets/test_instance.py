@@ -1,4 +1,5 @@
-"""The Dagster instance cyclebench writes: pooled SQLite event log (assets/sqlite_event_log.py)."""
+"""The Dagster instance cyclebench writes (assets/instance.py): pooled SQLite event log
+(assets/dagster_internals.py) by default, PostgreSQL when CYCLEBENCH_POSTGRES_URL is set."""
 
 import os
 import sqlite3
@@ -128,3 +129,39 @@ def test_batched_events_are_stored_in_one_transaction_each_and_all_of_them(
             inst.event_log_storage.store_event_batch([*entries[:10], "not an event"])
         assert inst.all_logs(result.run_id) == []
         assert inst.fetch_materializations(ranged.key, limit=10).records == []
+
+
+def test_the_postgres_url_chooses_the_instance_and_stays_out_of_the_yaml(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("DAGSTER_HOME", "")
+    monkeypatch.delenv("DAGSTER_HOME")
+    monkeypatch.delenv("DAGSTER_EVENT_BATCH_SIZE", raising=False)
+    monkeypatch.setenv("CYCLEBENCH_POSTGRES_URL", "postgresql://lab:s3cret@db.example:5432/cb")
+    home = cb_instance.ensure_dagster_home(tmp_path / "wh")
+    text = (home / "dagster.yaml").read_text()
+    assert "storage:\n  postgres:\n    postgres_url:\n      env: CYCLEBENCH_POSTGRES_URL" in text
+    assert "s3cret" not in text and "db.example" not in text
+    assert "event_log_storage" not in text and "module: dagster\n" in text
+    # handed on with the driver dagster-postgres is installed with
+    assert os.environ["CYCLEBENCH_POSTGRES_URL"] == (
+        "postgresql+psycopg2://lab:s3cret@db.example:5432/cb"
+    )
+    # unset again: the next command writes the SQLite instance back
+    monkeypatch.delenv("CYCLEBENCH_POSTGRES_URL")
+    cb_instance.ensure_dagster_home(tmp_path / "wh")
+    assert "PooledSqliteEventLogStorage" in (home / "dagster.yaml").read_text()
+
+
+def test_a_yaml_naming_the_old_module_still_loads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    home = tmp_path / "home"
+    home.mkdir()
+    text = cb_instance.dagster_yaml(home).replace(
+        "assets.dagster_internals", "assets.sqlite_event_log"
+    )
+    (home / "dagster.yaml").write_text(text.replace("# written by cyclebench", "# copied"))
+    with dg.DagsterInstance.from_config(str(home)) as inst:
+        assert isinstance(inst.event_log_storage, cb_instance.PooledSqliteEventLogStorage)
+        assert type(inst.run_coordinator).__name__ == "QueuedRunCoordinator"
