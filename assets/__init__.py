@@ -1,0 +1,16 @@
+"""The Dagster layer: thin wiring of the science in ``pipelines`` into assets, jobs and storage.
+
+- ``definitions``: the one Dagster ``Definitions`` of cyclebench;
+- ``defs``: the assets, checks, jobs, sensors and schedules, a package;
+- ``storage``: the warehouse's files, compaction, landing folder and views, a package;
+- ``io_manager``: the warehouse IO manager (Parquet under ``<warehouse>/<asset>/``);
+- ``resources``: the settings resource (warehouse, landing folder, the steps' knobs);
+- ``environment``: every environment variable cyclebench reads, with its default;
+- ``partitions``: one dynamic partition per bench measurement;
+- ``checks``: what the asset checks share;
+- ``figures``: figures as files and as Dagster metadata;
+- ``executors``: the executors of launched runs;
+- ``pipeline_run``: the whole pipeline in one call (``cyclebench demo`` / ``run``);
+- ``sqlite_event_log``: the Dagster instance the CLI and the UI share;
+- ``demo``: the demo's synthetic campaign.
+"""

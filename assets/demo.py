@@ -17,7 +17,7 @@ def synthesize_demo_campaign(
 ) -> Path:
     """Write the synthetic bench campaign for the warehouse's ``operating_points`` into
     ``landing`` (skipped when the same OPs and seed were written already)."""
-    from pipelines.synthetic import write_synthetic_campaign
+    from pipelines.synthetic.campaign import write_synthetic_campaign
 
     ops = pl.read_parquet(warehouse / "operating_points" / "data.parquet")
     stamp = hashlib.sha256(

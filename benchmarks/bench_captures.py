@@ -31,12 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipelines.bench import (  # noqa: E402
-    CrankAngleConfig,
-    combine_tdc_estimates,
-    pressure_cycles_from_capture,
-    tdc_from_motored_capture,
-)
+from pipelines.bench.config import CrankAngleConfig  # noqa: E402
 from pipelines.bench.contract import (  # noqa: E402
     Campaign,
     Measurement,
@@ -44,7 +39,9 @@ from pipelines.bench.contract import (  # noqa: E402
     read_campaign,
     read_measurement,
 )
+from pipelines.bench.crank_angle import pressure_cycles_from_capture  # noqa: E402
 from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture  # noqa: E402
+from pipelines.bench.tdc import combine_tdc_estimates, tdc_from_motored_capture  # noqa: E402
 
 
 def _capture_bytes(c: TimeDomainCapture) -> int:
@@ -102,7 +99,7 @@ def _peak_rss_bytes(fn) -> int:
 
 
 def _generate(out: Path, cycles: int, fmt: str) -> Path:
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
     t0 = time.perf_counter()
     camp = write_synthetic_campaign(

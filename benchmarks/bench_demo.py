@@ -60,22 +60,19 @@ def direct_compute(landing: Path) -> dict[str, float]:
     """The same science, called directly in one process (no Dagster, no Parquet, no figures)."""
     import numpy as np
 
-    from pipelines.bench import (
-        combine_tdc_estimates,
-        pressure_cycles_from_capture,
-        tdc_from_motored_capture,
-    )
     from pipelines.bench.contract import discover_measurements, read_campaign, read_measurement
+    from pipelines.bench.crank_angle import pressure_cycles_from_capture
     from pipelines.bench.readers import (
         read_emissions_log,
         read_fuel_scales_log,
         read_pressure_capture,
     )
+    from pipelines.bench.tdc import combine_tdc_estimates, tdc_from_motored_capture
     from pipelines.combustion.heat_release import heat_release
     from pipelines.combustion.metrics import analyse_cycles
     from pipelines.cycle.clustering import counted_mask, grid_cells, select_operating_points
     from pipelines.cycle.engine_trace import back_calculate_engine_trace
-    from pipelines.cycle.gearshift import calculate_gearshift
+    from pipelines.cycle.gearshift.calculation import calculate_gearshift
     from pipelines.cycle.vehicle import load_vehicle, to_gearshift_vehicle
     from pipelines.cycle.wltc import load_wltc_cycle
     from pipelines.exhaust.emissions import fired_measurement_rows

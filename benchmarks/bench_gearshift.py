@@ -25,7 +25,7 @@ import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from pipelines.cycle.gearshift import expected_gears, load_suite, run_case  # noqa: E402
+from pipelines.cycle.gearshift.suite import expected_gears, load_suite, run_case  # noqa: E402
 
 DEFAULT_SUITE = str(Path(__file__).resolve().parents[2] / "shared" / "data" / "gearshift_reference")
 

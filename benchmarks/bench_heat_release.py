@@ -57,20 +57,25 @@ SUB = 10
 
 def demo_like_cycles(n_cycles: int, seed: int = 0) -> list[dict]:
     """Crank-angle cycles of the 7 paper OPs x 4 fuels + 7 motored (see the module docstring)."""
-    from pipelines import synthetic as sb
+    from pipelines.synthetic.campaign import paper_operating_points
+    from pipelines.synthetic.operating_point import (
+        exhaust_manifold_pressure_pa,
+        intake_manifold_pressure_pa,
+        solve_operating_point,
+    )
 
     rng = np.random.default_rng(seed)
     phi = cm.full_cycle_grid_deg(0.1)
     out = []
-    for op in sb.paper_operating_points().iter_rows(named=True):
+    for op in paper_operating_points().iter_rows(named=True):
         speed, torque = float(op["engine_speed_rpm"]), float(op["engine_torque_nm"])
-        p_int = sb.intake_manifold_pressure_pa(speed, torque)
-        gx = cm.GasExchange(p_int, sb.exhaust_manifold_pressure_pa(speed, torque, p_int), 303.15)
+        p_int = intake_manifold_pressure_pa(speed, torque)
+        gx = cm.GasExchange(p_int, exhaust_manifold_pressure_pa(speed, torque, p_int), 303.15)
         for sr in (0.0, 0.1, 0.2, 0.3, None):
             if sr is None:  # motored
                 hrr = np.zeros((n_cycles, phi.size))
             else:
-                sol = sb.solve_operating_point(AJM, 4, speed, torque, sr, gx)
+                sol = solve_operating_point(AJM, 4, speed, torque, sr, gx)
                 unit = cm.double_wiebe_hrr_j_per_deg(phi, sol.wiebe, sol.gross_heat_j)
                 hrr = unit[None, :] * (1.0 + 0.02 * rng.standard_normal((n_cycles, 1)))
             sim = cm.simulate_full_cycle_pressure_pa(AJM, speed, gx, hrr)
@@ -82,14 +87,11 @@ def demo_like_cycles(n_cycles: int, seed: int = 0) -> list[dict]:
 
 def campaign_cycles(camp_dir: Path) -> list[dict]:
     """Cycles of every measurement of an existing campaign, through the readers."""
-    from pipelines.bench import (
-        CrankAngleConfig,
-        combine_tdc_estimates,
-        pressure_cycles_from_capture,
-        tdc_from_motored_capture,
-    )
+    from pipelines.bench.config import CrankAngleConfig
     from pipelines.bench.contract import discover_measurements, read_campaign, read_measurement
+    from pipelines.bench.crank_angle import pressure_cycles_from_capture
     from pipelines.bench.readers import read_pressure_capture
+    from pipelines.bench.tdc import combine_tdc_estimates, tdc_from_motored_capture
 
     campaign = read_campaign(camp_dir)
     meas = [read_measurement(m, campaign) for c, m in discover_measurements(camp_dir.parent)

@@ -48,7 +48,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=160)
     args = ap.parse_args()
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
     one = paper_operating_points().filter(pl.col("op") == "p7")
     print(f"load average {os.getloadavg()[0]:.1f}; {args.cycles} cycles of p7 DF100")

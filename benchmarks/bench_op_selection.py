@@ -18,7 +18,7 @@ import numpy as np
 
 from pipelines.cycle.engine_map import load_engine_map, mass_rate_g_per_s
 from pipelines.cycle.engine_trace import back_calculate_engine_trace
-from pipelines.cycle.gearshift import calculate_gearshift
+from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.op_selection import counted_trace, op_selection_error, weighted_k_medoids
 from pipelines.cycle.vehicle import load_vehicle, to_gearshift_vehicle
 from pipelines.cycle.wltc import load_wltc_cycle, with_driven_speed

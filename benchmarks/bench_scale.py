@@ -45,7 +45,7 @@ def folder_bytes(root: Path, skip: str = ".dagster") -> int:
 def write_pool(pool: Path, n: int, n_cycles: int) -> float:
     """Campaigns lab-000 ... lab-(n-1) in ``pool`` (those already there are kept)."""
     staging = pool.parent / f".{pool.name}.staging"
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
     ops = paper_operating_points()
     started = time.perf_counter()

@@ -32,7 +32,7 @@ def summary_path(out: Path) -> Path:
 
 
 def cmd_gearshift(args: argparse.Namespace) -> int:
-    from pipelines.cycle.gearshift import load_suite, results_frame, run_case, summary_frame
+    from pipelines.cycle.gearshift.suite import load_suite, results_frame, run_case, summary_frame
     from pipelines.errors import BenchDataError
 
     cases = None

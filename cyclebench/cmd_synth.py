@@ -38,11 +38,8 @@ def parse_cylinder_factors(text: str) -> dict[int, float]:
 def cmd_synth(args: argparse.Namespace) -> int:
     import polars as pl
 
-    from pipelines.synthetic import (
-        PRESSURE_FORMATS,
-        paper_operating_points,
-        write_synthetic_campaign,
-    )
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.writers import PRESSURE_FORMATS
 
     if args.format not in PRESSURE_FORMATS:
         print(f"--format must be one of {PRESSURE_FORMATS}", file=sys.stderr)

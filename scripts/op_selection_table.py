@@ -18,7 +18,8 @@ import polars as pl
 
 from pipelines.cycle.engine_map import EngineMap, ReferenceEngine, load_engine_map
 from pipelines.cycle.engine_trace import back_calculate_engine_trace
-from pipelines.cycle.gearshift import calculate_gearshift, load_suite
+from pipelines.cycle.gearshift.calculation import calculate_gearshift
+from pipelines.cycle.gearshift.suite import load_suite
 from pipelines.cycle.op_selection import (
     counted_trace,
     map_engine_of,

@@ -51,13 +51,13 @@ class ProcessedCampaign(Campaign):
 
 
 def _ops(names: list[str]) -> pl.DataFrame:
-    from pipelines.synthetic import paper_operating_points
+    from pipelines.synthetic.campaign import paper_operating_points
 
     return paper_operating_points().filter(pl.col("op").is_in(names))
 
 
 def _write(root: Path, ops: list[str], **kw) -> Campaign:
-    from pipelines.synthetic import write_synthetic_campaign
+    from pipelines.synthetic.campaign import write_synthetic_campaign
 
     landing = root / "landing"
     folder = write_synthetic_campaign(landing, _ops(ops), campaign_name=CAMPAIGN, **kw)

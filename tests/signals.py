@@ -327,7 +327,7 @@ def write_ca_csv(path: Path, crank_deg: np.ndarray, cycles_bar: np.ndarray, sep:
 def constant_speed_sample_angle_deg(encoder_z: np.ndarray) -> np.ndarray:
     """The shortcut the method forbids: angle from the index pulses alone, assuming constant speed
     within each revolution (NaN outside the first..last index pulse)."""
-    from pipelines.bench import encoder_edge_positions
+    from pipelines.bench.encoder import encoder_edge_positions
 
     z = encoder_edge_positions(encoder_z, 2.5)
     s = np.arange(encoder_z.size, dtype=np.float64)

@@ -41,30 +41,32 @@ from assets.storage.landing import (
     record_rejection,
 )
 from assets.storage.processed import record_processed_folder
-from pipelines.bench import (
-    OP_CELL_MARGIN,
-    CrankAngleConfig,
-    TdcEstimate,
-    TdcReference,
-    ca_tdc_shift_from_motored,
-    campaign_tdc_reference,
-    pressure_cycles_from_ca_capture,
-    pressure_cycles_from_capture,
-    tdc_from_motored_capture,
-)
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import (
     Campaign,
     Measurement,
     check_operating_point,
-    fail,
     operating_points_of_vehicle,
     read_campaign,
 )
+from pipelines.bench.crank_angle import (
+    pressure_cycles_from_ca_capture,
+    pressure_cycles_from_capture,
+)
+from pipelines.bench.plausibility import OP_CELL_MARGIN
 from pipelines.bench.readers import (
     DEFAULT_MAX_BYTES,
     CrankAngleCapture,
     TimeDomainCapture,
     read_pressure_capture,
+)
+from pipelines.bench.rules import fail
+from pipelines.bench.tdc import (
+    TdcEstimate,
+    TdcReference,
+    ca_tdc_shift_from_motored,
+    campaign_tdc_reference,
+    tdc_from_motored_capture,
 )
 from pipelines.errors import BenchDataError
 

@@ -35,16 +35,6 @@ from pipelines.bench.plausibility import (
     check_ivc_temperature_k,
 )
 from pipelines.bench.rules import fail
-from pipelines.combustion import (
-    CombustionAnalysis,
-    analyse_cycles,
-    bmep_bar,
-    check_burn_order,
-    check_fmep_plausible,
-    check_motored_heat_release,
-    fmep_bar,
-    fuel_energy_closure,
-)
 from pipelines.combustion.gas_properties import (
     DEFAULT_RESIDUAL_FRACTION,
     ChargeProperties,
@@ -57,7 +47,17 @@ from pipelines.combustion.heat_release import (
 )
 from pipelines.combustion.indicating import IndicatingMetrics, indicating_metrics
 from pipelines.combustion.injection import MIN_SWING, InjectionConfig
-from pipelines.combustion.metrics import BURN_ANGLE_COLUMNS
+from pipelines.combustion.metrics import (
+    BURN_ANGLE_COLUMNS,
+    CombustionAnalysis,
+    analyse_cycles,
+    bmep_bar,
+    check_burn_order,
+    check_fmep_plausible,
+    check_motored_heat_release,
+    fmep_bar,
+    fuel_energy_closure,
+)
 from pipelines.combustion.thermodynamics import compression_work_j
 from pipelines.combustion.trapped_mass import (
     SOURCE_AIR_FLOW,

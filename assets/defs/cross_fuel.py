@@ -25,9 +25,9 @@ from pipelines.cycle.coverage import (
     positive_power_kw,
     seconds_per_operating_point,
 )
-from pipelines.exhaust import cycle_weighted_emissions as weight_by_cycle_share
 from pipelines.exhaust.cycle_results import cycle_results_by_fuel
 from pipelines.exhaust.cycle_weighting import WEIGHTINGS
+from pipelines.exhaust.cycle_weighting import cycle_weighted_emissions as weight_by_cycle_share
 from pipelines.exhaust.fuels import fuel_properties_table
 from pipelines.exhaust.uncertainty import (
     HEADLINE_METRICS,
@@ -35,9 +35,10 @@ from pipelines.exhaust.uncertainty import (
     insignificant_changes,
 )
 from pipelines.ordering import op_order
-from pipelines.report import document as report
+from pipelines.report.content import campaign_report_blocks, figure_formats_of
 from pipelines.report.figure_cache import FigureSpec
 from pipelines.report.figure_inputs import nearest_motored_trace
+from pipelines.report.render import report_files
 
 GROUP = "cross_fuel"
 PER_MEASUREMENT = ["emissions", "substitution_ratio", "combustion_metrics", "heat_release"]
@@ -394,7 +395,7 @@ def campaign_report(
             emissions = tables["emissions_by_op_and_fuel"].rows(campaign)
             figures = refreshed.figures[campaign]
             names = {key: f"{key}.png" for key in figures}
-            blocks = report.campaign_report_blocks(
+            blocks = campaign_report_blocks(
                 campaign,
                 fuel_properties=tables["fuel_properties"].rows(campaign),
                 substitution_ratio_table=tables["substitution_ratio_table"].rows(campaign),
@@ -409,12 +410,12 @@ def campaign_report(
                     for r in rejected.filter(pl.col("campaign") == campaign).iter_rows(named=True)
                 ],
                 op_selection_error=op_selection,
-                figure_formats=report.figure_formats_of(figures.values()),
+                figure_formats=figure_formats_of(figures.values()),
             )
             folder = UPath(settings.warehouse) / "reports" / campaign
             written = write_files_atomic(  # the figures are written (or kept) already
                 folder,
-                report.report_files(blocks, title=f"cyclebench campaign report: {campaign}"),
+                report_files(blocks, title=f"cyclebench campaign report: {campaign}"),
             )
             for key, png in figures.items():
                 meta |= figure_metadata(settings.warehouse, f"{campaign}_{key}", png)

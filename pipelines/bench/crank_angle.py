@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from pipelines.bench import plausibility
 from pipelines.bench.config import CrankAngleConfig
-from pipelines.bench.contract import Campaign, Measurement, fail
+from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.cycles import (
     _check_rate,
     _complete_cycle_starts,
@@ -38,6 +38,7 @@ from pipelines.bench.cycles import (
 )
 from pipelines.bench.encoder import decode_encoder
 from pipelines.bench.readers import CrankAngleCapture, TimeDomainCapture
+from pipelines.bench.rules import fail
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

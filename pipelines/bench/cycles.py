@@ -20,8 +20,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench.config import CrankAngleConfig
-from pipelines.bench.contract import fail
 from pipelines.bench.encoder import EncoderDecode
+from pipelines.bench.rules import fail
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 
 FloatArray = npt.NDArray[np.float64]

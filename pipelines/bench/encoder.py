@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench.config import CrankAngleConfig
-from pipelines.bench.contract import fail
+from pipelines.bench.rules import fail
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

@@ -32,17 +32,13 @@ import numpy.typing as npt
 import polars as pl
 
 from pipelines.bench import injection_channel, mdf4
-from pipelines.bench.contract import (
-    Campaign,
-    Measurement,
-    check_file,
-    fail,
-)
+from pipelines.bench.contract import Campaign, Measurement, check_file
 from pipelines.bench.cylinder_layout import (
     CYLINDER_CHANNELS,
     check_cylinder_channels,
     cylinder_of_channel,
 )
+from pipelines.bench.rules import fail
 
 FloatArray = npt.NDArray[np.floating]
 

@@ -17,11 +17,12 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench import plausibility
-from pipelines.bench.contract import Campaign, Measurement, fail
-from pipelines.bench.crank_angle import CrankAngleConfig
+from pipelines.bench.config import CrankAngleConfig
+from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.cycles import _check_rate, _flag_cycles, _pressure_at_angles, resample_cycles
 from pipelines.bench.encoder import decode_encoder
 from pipelines.bench.readers import CrankAngleCapture, TimeDomainCapture
+from pipelines.bench.rules import fail
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.thermodynamics import (
     R_AIR_J_PER_KGK,

@@ -21,7 +21,7 @@ import numpy as np
 import polars as pl
 
 from pipelines.cycle.engine_trace import back_calculate_engine_trace
-from pipelines.cycle.gearshift import calculate_gearshift
+from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.gearshift.model import GearshiftOptions, GearshiftVehicle
 from pipelines.cycle.vehicle import (
     CoastdownRoadLoad,

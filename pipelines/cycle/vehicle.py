@@ -48,7 +48,7 @@ from pipelines.errors import ConfigError
 from pipelines.toml_values import TomlValueError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from pipelines.cycle.gearshift import GearshiftVehicle
+    from pipelines.cycle.gearshift.model import GearshiftVehicle
 
 FloatArray = npt.NDArray[np.float64]
 DEFAULT_VEHICLE = "golf4_19tdi_ajm.toml"
@@ -608,7 +608,7 @@ def to_gearshift_vehicle(v: Vehicle) -> GearshiftVehicle:
     ndv per gear from Eq. 14; road load as f0/f1/f2 (converted when physical); the full-load power
     curve P = T n pi / 30 at the curve's speeds; n_lim = the engine's maximum speed.
     """
-    from pipelines.cycle.gearshift import GearshiftVehicle
+    from pipelines.cycle.gearshift.model import GearshiftVehicle
 
     f0, f1, f2 = v.road_load_coefficients()
     return GearshiftVehicle(

@@ -19,7 +19,8 @@ from pipelines.ordering import fuel_order, op_order
 from pipelines.report.figure_inputs import (  # moved there, still importable from here
     nearest_motored_trace as nearest_motored_trace,
 )
-from pipelines.report.figures_cycle import STYLE, figure_png, legend_outside, set_title
+from pipelines.report.figure_style import STYLE
+from pipelines.report.figures_cycle import figure_png, legend_outside, set_title
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # isort: skip
 from matplotlib.axes import Axes  # isort: skip

@@ -10,13 +10,8 @@ import numpy as np
 import polars as pl
 
 from pipelines.ordering import fuel_order, op_order
-from pipelines.report.figures_cycle import (
-    STYLE,
-    figure_png,
-    legend_outside,
-    new_figure,
-    set_title,
-)
+from pipelines.report.figure_style import STYLE
+from pipelines.report.figures_cycle import figure_png, legend_outside, new_figure, set_title
 
 FIGURES_11_TO_14: dict[str, tuple[str, str]] = {
     "fig11_nox": ("nox_ppm", "NOx [ppm]"),

@@ -25,9 +25,9 @@ import pytest
 from campaigns import BENCH_N_CYCLES, CAMPAIGN, ProcessedCampaign, plant_cases
 from pipeline_cli import cli, query
 
-from pipelines.bench.contract import RULE_IDS, RULES
 from pipelines.bench.readers import DEFAULT_MAX_BYTES
-from pipelines.exhaust.emissions import EMISSIONS_RULES
+from pipelines.bench.rules import RULE_IDS, RULES
+from pipelines.exhaust.rules import EMISSIONS_RULES
 
 # one xdist worker for every user of processed_campaign (and for the batch, run once)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]

@@ -35,9 +35,9 @@ from test_bad_inputs import (
     warehouse_rows,
 )
 
-from pipelines.bench.contract import RULE_IDS, RULES
-from pipelines.exhaust.emissions import EMISSIONS_RULES
-from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+from pipelines.bench.rules import RULE_IDS, RULES
+from pipelines.exhaust.rules import EMISSIONS_RULES
+from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 # the worker of test_bad_inputs.py and every other user of processed_campaign (tests/conftest.py)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]

@@ -27,7 +27,7 @@ from assets.storage.compaction import (
     refresh_compacted,
 )
 from assets.storage.files import partition_folder, write_partition
-from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 SQL_DIR = Path(__file__).resolve().parents[2] / "sql"
 FUELS = ("DF100", "DF90", "DF80", "DF70")

@@ -21,7 +21,7 @@ import polars as pl
 import pytest
 from pipeline_cli import cli, query
 
-from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
 from compare_warehouses import compare_warehouses

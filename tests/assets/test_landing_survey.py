@@ -21,7 +21,7 @@ from assets.storage.landing import (
     removed_keys,
     warehouse_keys,
 )
-from pipelines.bench.contract import RULE_IDS
+from pipelines.bench.rules import RULE_IDS
 
 ARTEFACTS = ("raw_captures", "pressure_cycles", "combustion_metrics")
 

@@ -23,9 +23,9 @@ import pytest
 from pipeline_cli import cli, query
 from test_bad_inputs import _replace_line, edit_tdms, warehouse_rows
 
-from pipelines.bench.contract import RULES
-from pipelines.exhaust.emissions import EMISSIONS_RULES
-from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+from pipelines.bench.rules import RULES
+from pipelines.exhaust.rules import EMISSIONS_RULES
+from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 pytestmark = pytest.mark.slow
 N_CYCLES = 24

@@ -15,7 +15,7 @@ def test_fuels_sort_by_falling_diesel_share_then_others() -> None:
 
 
 def test_every_figure_and_table_module_uses_the_one_ordering() -> None:
-    from pipelines.report import document, figures_combustion, figures_emissions
+    from pipelines.report import content, figures_combustion, figures_emissions, findings
 
-    for module in (document, figures_combustion, figures_emissions):
+    for module in (content, findings, figures_combustion, figures_emissions):
         assert module.fuel_order is fuel_order

@@ -12,7 +12,7 @@ from pipelines.cycle.engine_trace import (
     force_balance_residual_n,
     torque_above_full_load,
 )
-from pipelines.cycle.gearshift import calculate_gearshift
+from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.vehicle import load_vehicle, to_gearshift_vehicle
 from pipelines.cycle.wltc import with_driven_speed
 

@@ -11,6 +11,7 @@ import pytest
 from signals import write_campaign, write_logs, write_measurement_toml
 
 from pipelines.bench import contract as bc
+from pipelines.bench.rules import RULES, fail
 from pipelines.errors import BenchDataError
 
 
@@ -230,10 +231,10 @@ def test_discover_lists_complete_measurements_only(tmp_path: Path) -> None:
 
 
 def test_rule_table_is_complete_and_stable() -> None:
-    ids = [r.id for r in bc.RULES]
+    ids = [r.id for r in RULES]
     assert len(ids) == len(set(ids))
     assert all(re.fullmatch(r"[a-z]+(-[a-z]+)*", i) for i in ids)
-    assert all(r.description for r in bc.RULES)
+    assert all(r.description for r in RULES)
     # every rule id raised anywhere in the readers is listed (and fail() refuses unlisted ones)
     root = Path(bc.__file__).parent
     used: set[str] = set()
@@ -243,7 +244,7 @@ def test_rule_table_is_complete_and_stable() -> None:
     assert used, "no fail() calls found"
     assert used <= set(ids), used - set(ids)
     with pytest.raises(AssertionError):
-        bc.fail("x", "no-such-rule", "")
+        fail("x", "no-such-rule", "")
 
 
 def test_date_only_recorded_at_is_midnight(tmp_path: Path) -> None:

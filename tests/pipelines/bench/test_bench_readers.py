@@ -20,8 +20,9 @@ from signals import (
     write_tdms,
 )
 
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import Campaign, Measurement, read_campaign, read_measurement
-from pipelines.bench.crank_angle import CrankAngleConfig, pressure_cycles_from_capture
+from pipelines.bench.crank_angle import pressure_cycles_from_capture
 from pipelines.bench.readers import (
     CrankAngleCapture,
     TimeDomainCapture,

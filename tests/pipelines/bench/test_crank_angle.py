@@ -19,22 +19,22 @@ from signals import (
     write_measurement_toml,
 )
 
-from pipelines.bench import (
-    CrankAngleConfig,
-    ca_tdc_shift_from_motored,
-    combine_tdc_estimates,
-    decode_encoder,
-    encoder_edge_positions,
-    loss_angle_first_law_deg,
+from pipelines.bench.config import CrankAngleConfig
+from pipelines.bench.contract import Campaign, Measurement, read_campaign, read_measurement
+from pipelines.bench.crank_angle import (
     pressure_cycles_from_ca_capture,
     pressure_cycles_from_capture,
-    required_sampling_rate_hz,
-    sample_crank_angle_deg,
+)
+from pipelines.bench.cycles import required_sampling_rate_hz
+from pipelines.bench.encoder import decode_encoder, encoder_edge_positions, sample_crank_angle_deg
+from pipelines.bench.readers import CrankAngleCapture, TimeDomainCapture
+from pipelines.bench.tdc import (
+    _parabola_peak,
+    ca_tdc_shift_from_motored,
+    combine_tdc_estimates,
+    loss_angle_first_law_deg,
     tdc_from_motored_capture,
 )
-from pipelines.bench.contract import Campaign, Measurement, read_campaign, read_measurement
-from pipelines.bench.readers import CrankAngleCapture, TimeDomainCapture
-from pipelines.bench.tdc import _parabola_peak
 from pipelines.errors import BenchDataError
 
 SMALL = CrankAngleConfig(min_cycles=10)
@@ -448,7 +448,7 @@ def synth_campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One OP (p5 of Table 4), DF100 and DF80 plus its motored recording, 12 cycles each."""
     import polars as pl
 
-    from pipelines.synthetic import write_synthetic_campaign
+    from pipelines.synthetic.campaign import write_synthetic_campaign
 
     ops = pl.DataFrame(
         {
@@ -471,7 +471,7 @@ def test_synthetic_bench_round_trip(synth_campaign: Path) -> None:
 
     from pipelines.bench.contract import discover_measurements
     from pipelines.bench.readers import read_pressure_capture
-    from pipelines.synthetic import read_truth
+    from pipelines.synthetic.campaign import read_truth
 
     truth = read_truth(synth_campaign)
     truth_cycles = pl.read_parquet(synth_campaign / "truth_cycles.parquet")
@@ -517,7 +517,7 @@ def test_synthetic_capture_in_three_forms_gives_identical_cycles(
     import polars as pl
 
     from pipelines.bench.readers import read_pressure_capture
-    from pipelines.synthetic import read_truth, write_synthetic_campaign
+    from pipelines.synthetic.campaign import read_truth, write_synthetic_campaign
 
     ops = pl.DataFrame(
         {

@@ -20,19 +20,20 @@ from pipelines.bench.cylinder_layout import default_offsets_deg
 from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture
 from pipelines.errors import BenchDataError
-from pipelines.synthetic import (
+from pipelines.synthetic.campaign import load_bench_template, template_geometry
+from pipelines.synthetic.cylinders import add_cylinders, mean_cycle_pressure_pa
+from pipelines.synthetic.engine_model import (
     CRANK_STEP_DEG,
     GasExchange,
-    exhaust_manifold_pressure_pa,
     full_cycle_grid_deg,
     indicated_mean_effective_pressure_pa,
-    intake_manifold_pressure_pa,
-    load_bench_template,
-    solve_operating_point,
-    synthesize_capture,
-    template_geometry,
 )
-from pipelines.synthetic.cylinders import add_cylinders, mean_cycle_pressure_pa
+from pipelines.synthetic.operating_point import (
+    exhaust_manifold_pressure_pa,
+    intake_manifold_pressure_pa,
+    solve_operating_point,
+)
+from pipelines.synthetic.signals import synthesize_capture
 from pipelines.synthetic.writers import write_pressure_file
 
 SPEED, TORQUE, INDEX_TO_TDC = 1690.0, 71.0, 120.0
@@ -248,7 +249,7 @@ def test_balance_view_by_hand() -> None:
 def test_synthetic_campaign_option_writes_every_cylinder(tmp_path: Path) -> None:
     """``write_synthetic_campaign(cylinder_imep_factors=...)``: campaign.toml gets the firing
     order, each capture the channels, truth.toml each cylinder's IMEP; the analysis finds it."""
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
     ops = paper_operating_points().filter(pl.col("op") == "p5")
     camp = write_synthetic_campaign(
@@ -279,7 +280,7 @@ def test_default_demo_campaign_has_one_cylinder() -> None:
     """The demo's campaign is unchanged: no firing order, no extra channels by default."""
     import inspect
 
-    from pipelines.synthetic import write_synthetic_campaign
+    from pipelines.synthetic.campaign import write_synthetic_campaign
 
     default = inspect.signature(write_synthetic_campaign).parameters["cylinder_imep_factors"]
     assert default.default is None

@@ -18,9 +18,9 @@ from signals import (
     write_measurement_toml,
 )
 
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.crank_angle import (
-    CrankAngleConfig,
     pressure_cycles_from_ca_capture,
     pressure_cycles_from_capture,
 )

@@ -22,8 +22,9 @@ from signals import (
 )
 
 from pipelines.bench import injection_channel, mdf4
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import Campaign, Measurement, read_campaign, read_measurement
-from pipelines.bench.crank_angle import CrankAngleConfig, pressure_cycles_from_capture
+from pipelines.bench.crank_angle import pressure_cycles_from_capture
 from pipelines.bench.cylinder_layout import CYLINDER_CHANNELS
 from pipelines.bench.readers import (
     EMISSIONS_COLUMNS,
@@ -161,8 +162,8 @@ def test_same_capture_as_tdms_and_mdf4_gives_the_same_cycles(
 def test_synthetic_bench_tdms_and_mdf4_give_the_same_metrics(tmp_path: Path) -> None:
     """The synthetic bench's capture (p7, DF100, seed 5) written in both forms: the same decoded
     crank-angle pressure and the same IMEP, pmax, CA50 (the analysis of the fired mean cycle)."""
-    from pipelines.combustion import analyse_cycles
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.combustion.metrics import analyse_cycles
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
     from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
     one = paper_operating_points().filter(pl.col("op") == "p7")

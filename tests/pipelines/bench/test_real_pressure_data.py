@@ -17,13 +17,11 @@ import numpy as np
 import pytest
 from shared_data import SHARED_DATA
 
-from pipelines.bench import (
-    CrankAngleConfig,
-    ca_tdc_shift_from_motored,
-    pressure_cycles_from_ca_capture,
-)
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import read_campaign, read_measurement
+from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.readers import read_pressure_capture
+from pipelines.bench.tdc import ca_tdc_shift_from_motored
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import (
@@ -39,7 +37,7 @@ from pipelines.combustion.metrics import (
 )
 from pipelines.combustion.thermodynamics import R_AIR_J_PER_KGK
 from pipelines.synthetic import engine_model as cm
-from pipelines.synthetic import motored_loss_angle_deg
+from pipelines.synthetic.operating_point import motored_loss_angle_deg
 
 DEPCIK = SHARED_DATA / "external" / "depcik_yanmarL100V_18Nm_DME18ESR_raw.txt"
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from signals import known_capture, write_campaign, write_logs, write_measurement_toml, write_tdms
 
+from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import MeasuredTdc, read_campaign, read_measurement
-from pipelines.bench.crank_angle import CrankAngleConfig, pressure_cycles_from_capture
+from pipelines.bench.crank_angle import pressure_cycles_from_capture
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.bench.tdc import TDC_SOURCES, TdcEstimate, campaign_tdc_reference
 from pipelines.errors import BenchDataError

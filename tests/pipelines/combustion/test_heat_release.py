@@ -20,8 +20,8 @@ from pipelines.combustion.heat_release import (
     window_indices,
     zero_phase_filter,
 )
-from pipelines.synthetic import double_wiebe_for_operating_point
 from pipelines.synthetic import engine_model as cm
+from pipelines.synthetic.operating_point import double_wiebe_for_operating_point
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)  # docs/method.md §6, Table 5
 PHI = cm.full_cycle_grid_deg(0.1)
@@ -274,12 +274,12 @@ def test_motored_cycle_net_heat_is_only_the_wall_loss(bench_cycle: dict) -> None
 def test_figure_10_png_per_op_with_fuels_and_motored(bench_cycle: dict) -> None:
     import polars as pl
 
+    from pipelines.report.figure_style import STYLE
     from pipelines.report.figures_combustion import (
         fig10_frame,
         plot_figure_10,
         plot_pressure_and_hrr,
     )
-    from pipelines.report.figures_cycle import STYLE
 
     cfg = bench_cycle["config"]
     sim = bench_cycle["sim"]

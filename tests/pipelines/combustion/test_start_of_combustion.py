@@ -11,12 +11,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipelines import synthetic as sb
 from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.injection import ignition_delay
 from pipelines.combustion.metrics import cycle_metrics
 from pipelines.synthetic import engine_model as cm
+from pipelines.synthetic.campaign import paper_operating_points
+from pipelines.synthetic.injector import INJECTOR_OPENING_DELAY_S, hardenberg_hase_delay_deg
+from pipelines.synthetic.operating_point import (
+    exhaust_manifold_pressure_pa,
+    intake_manifold_pressure_pa,
+    solve_operating_point,
+)
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 PHI = cm.full_cycle_grid_deg(0.1)
@@ -24,20 +30,16 @@ PHI = cm.full_cycle_grid_deg(0.1)
 
 @pytest.mark.parametrize(("op", "lpg_share"), [("p1", 0.3), ("p4", 0.0), ("p7", 0.3)])
 def test_ignition_delay_matches_the_synthetic_truth(op: str, lpg_share: float) -> None:
-    row = (
-        sb.paper_operating_points()
-        .filter(sb.paper_operating_points()["op"] == op)
-        .row(0, named=True)
-    )
+    row = paper_operating_points().filter(paper_operating_points()["op"] == op).row(0, named=True)
     speed, torque = float(row["engine_speed_rpm"]), float(row["engine_torque_nm"])
-    p_int = sb.intake_manifold_pressure_pa(speed, torque)
-    gx = cm.GasExchange(p_int, sb.exhaust_manifold_pressure_pa(speed, torque, p_int), 303.15)
-    sol = sb.solve_operating_point(AJM, 4, speed, torque, lpg_share, gx)
+    p_int = intake_manifold_pressure_pa(speed, torque)
+    gx = cm.GasExchange(p_int, exhaust_manifold_pressure_pa(speed, torque, p_int), 303.15)
+    sol = solve_operating_point(AJM, 4, speed, torque, lpg_share, gx)
     start = sol.wiebe.start_deg
-    hh = sb.hardenberg_hase_delay_deg(
+    hh = hardenberg_hase_delay_deg(
         speed, AJM.stroke_m, p_int, gx.intake_temperature_k, AJM.compression_ratio
     )
-    soi = start - hh - sb.INJECTOR_OPENING_DELAY_S * 6.0 * speed  # as the bench opens it
+    soi = start - hh - INJECTOR_OPENING_DELAY_S * 6.0 * speed  # as the bench opens it
     truth_delay = start - soi
     rng = np.random.default_rng(3)
     hrr = cm.double_wiebe_hrr_j_per_deg(PHI, sol.wiebe, sol.gross_heat_j)

@@ -17,17 +17,12 @@ from pipelines.cycle.downscaling import (
     round_half_up,
     scale_trace,
 )
-from pipelines.cycle.gearshift import (
-    GearshiftOptions,
-    GearshiftVehicle,
-    calculate_gearshift,
-    classify_phases,
-    legacy_asm_pct,
-    max_speed_and_gear,
-    n95_high_rpm,
-)
 from pipelines.cycle.gearshift import corrections as gsc
 from pipelines.cycle.gearshift import phases as gsp
+from pipelines.cycle.gearshift.calculation import calculate_gearshift
+from pipelines.cycle.gearshift.model import GearshiftOptions, GearshiftVehicle
+from pipelines.cycle.gearshift.phases import classify_phases
+from pipelines.cycle.gearshift.speeds import legacy_asm_pct, max_speed_and_gear, n95_high_rpm
 
 WLTC = Path(__file__).resolve().parents[3] / "pipelines" / "data" / "wltc_cycles.csv"
 
@@ -409,33 +404,3 @@ def test_excluded_crawler_gear_autom_and_n_lim(trip) -> None:
     assert s["n_max3"] == 4200 and s["g_v_max"] == 5 and s["v_max_v"] == pytest.approx(4200 / 24)
     assert trip.summary["n_max3"] == pytest.approx(24 * trip.summary["v_max_v"])
 
-
-# ---------------------------------------------------------------- the package
-
-
-def test_package_exports_every_public_name_of_its_modules() -> None:
-    """As for pipelines.bench, .combustion and .exhaust: ``__all__`` lists every public top-level
-    name of the modules once, and the package hands out the defining module's object."""
-    import ast
-    import importlib
-
-    import pipelines.cycle.gearshift as pkg
-
-    exported = list(pkg.__all__)
-    assert len(exported) == len(set(exported))
-    expected: set[str] = set()
-    for path in sorted(Path(pkg.__file__).parent.glob("*.py")):
-        if path.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{pkg.__name__}.{path.stem}")
-        names: set[str] = set()
-        for node in ast.parse(path.read_text()).body:
-            if isinstance(node, ast.FunctionDef | ast.ClassDef):
-                names.add(node.name)
-            elif isinstance(node, ast.Assign):
-                names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
-        names = {n for n in names if not n.startswith("_")}
-        for name in names:
-            assert getattr(pkg, name) is getattr(module, name), name
-        expected |= names
-    assert set(exported) == expected

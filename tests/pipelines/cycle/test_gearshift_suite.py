@@ -12,8 +12,8 @@ import pytest
 from shared_data import SHARED_DATA
 
 from pipelines.cycle.downscaling import DOWNSCALING_PARAMETERS, round_half_up
-from pipelines.cycle.gearshift import (
-    GearshiftResult,
+from pipelines.cycle.gearshift.model import GearshiftResult
+from pipelines.cycle.gearshift.suite import (
     SuiteCase,
     expected_gears,
     expected_summary,

@@ -201,7 +201,7 @@ def test_load_vehicle_from_a_user_file(tmp_path: Path) -> None:
 
 
 def test_to_gearshift_vehicle() -> None:
-    from pipelines.cycle.gearshift import GearshiftVehicle
+    from pipelines.cycle.gearshift.model import GearshiftVehicle
 
     v = load_vehicle()
     gv = to_gearshift_vehicle(v)

@@ -273,7 +273,7 @@ def test_default_vehicle_end_to_end_lands_in_the_papers_region() -> None:
     """Golf IV through the GTR 15 gear shift, Eq. 2-16 and the grid clustering: physically plausible
     and in the region and order of the paper's Table 4 (docs/method.md §4), not its digits."""
     from pipelines.cycle.clustering import counted_mask, grid_cells, select_operating_points
-    from pipelines.cycle.gearshift import calculate_gearshift
+    from pipelines.cycle.gearshift.calculation import calculate_gearshift
     from pipelines.cycle.vehicle import to_gearshift_vehicle
 
     veh = load_vehicle()

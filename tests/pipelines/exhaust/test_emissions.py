@@ -17,14 +17,14 @@ import polars as pl
 import pytest
 
 from pipelines.errors import BenchDataError
-from pipelines.exhaust import (
+from pipelines.exhaust.cycle_weighting import cycle_weighted_emissions
+from pipelines.exhaust.emissions import (
     M_CO2_G_PER_MOL,
     M_NO2_G_PER_MOL,
     brake_specific_emission_g_per_kwh,
     carbon_balance_ratio,
     check_carbon_balance,
     check_lambda_agreement,
-    cycle_weighted_emissions,
     dry_to_wet,
     emission_mass_rate_g_per_s,
     exhaust_flow_from_air,
@@ -399,7 +399,7 @@ def synthetic_rows(tmp_path_factory: pytest.TempPathFactory):
     from pipelines.bench.contract import read_campaign, read_measurement
     from pipelines.bench.readers import read_emissions_log, read_fuel_scales_log
     from pipelines.exhaust.emissions import fired_measurement_rows
-    from pipelines.synthetic import paper_operating_points, write_synthetic_campaign
+    from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
     ops = paper_operating_points()
     camp_dir = write_synthetic_campaign(
@@ -463,7 +463,7 @@ def test_synthetic_truth_lambda_and_exhaust(synthetic_rows) -> None:
 
 
 def test_synthetic_trends_of_figs_11_to_14(synthetic_rows) -> None:
-    from pipelines.report.document import trend_by_op
+    from pipelines.report.findings import trend_by_op
 
     em, sr, _, ops = synthetic_rows
     nox = trend_by_op(em, "nox_ppm", "falls")
@@ -484,10 +484,11 @@ def test_every_rule_raised_is_listed() -> None:
     from pathlib import Path
 
     from pipelines.exhaust import emissions, fuel_flow, plausibility
+    from pipelines.exhaust.rules import EMISSIONS_RULES
 
     raised: set[str] = set()
     for mod in (emissions, fuel_flow, plausibility):
         text = Path(mod.__file__).read_text()
         raised |= set(re.findall(r'(?:BenchDataError|_fail)\(\s*[\w.]+,\s*"([a-z-]+)"', text))
-    listed = {rule for rule, _ in emissions.EMISSIONS_RULES}
+    listed = {rule for rule, _ in EMISSIONS_RULES}
     assert raised == listed and len(raised) == 10

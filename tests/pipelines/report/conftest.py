@@ -7,13 +7,13 @@ from collections.abc import Iterator
 
 import pytest
 
-from pipelines.report import figures_cycle
+from pipelines.report.figure_style import STYLE, configure_figures
 
 
 @pytest.fixture(autouse=True)
 def quick_figures() -> Iterator[None]:
-    saved = dict(figures_cycle.STYLE)
-    figures_cycle.configure_figures(dpi=100, formats=("png",))
+    saved = dict(STYLE)
+    configure_figures(dpi=100, formats=("png",))
     yield
-    figures_cycle.STYLE.clear()
-    figures_cycle.STYLE.update(saved)
+    STYLE.clear()
+    STYLE.update(saved)

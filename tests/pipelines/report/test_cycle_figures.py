@@ -42,7 +42,8 @@ def test_cycle_figure_refuses_missing_columns_and_single_cycles():
 
 
 def test_report_places_cycle_figures_in_the_combustion_section():
-    from pipelines.report.document import FigureRef, Heading, campaign_report_blocks
+    from pipelines.report.content import campaign_report_blocks
+    from pipelines.report.document import FigureRef, Heading
 
     blocks = campaign_report_blocks(
         "c", figures={"cycles_p10_DF70": "b.png", "cycles_p2_DF100": "a.png"}

@@ -3,13 +3,9 @@
 import polars as pl
 import pytest
 
-from pipelines.report.document import (
-    Heading,
-    Paragraph,
-    Table,
-    campaign_report_blocks,
-    render_markdown,
-)
+from pipelines.report.content import campaign_report_blocks
+from pipelines.report.document import Heading, Paragraph, Table
+from pipelines.report.render import render_markdown
 
 RESULTS = pl.DataFrame(
     {

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import polars as pl
 
-from pipelines.report.figures_combustion import nearest_motored_trace
+from pipelines.report.figure_inputs import nearest_motored_trace
 
 
 def _motored(name: str, speed_rpm: float, n: int = 3) -> pl.DataFrame:

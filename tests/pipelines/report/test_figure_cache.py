@@ -11,8 +11,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.report import figure_cache, figures_cycle
+from pipelines.report import figure_cache
 from pipelines.report.figure_cache import FigureSpec, draw_specs, figure_key
+from pipelines.report.figure_style import STYLE, configure_figures
 
 BARS = "pipelines.report.figures_emissions:plot_grouped_bars"
 
@@ -31,7 +32,7 @@ def _spec(frame: pl.DataFrame, title: str = "NOx") -> FigureSpec:
 
 
 def test_the_key_follows_the_data_the_settings_and_nothing_else() -> None:
-    style = dict(figures_cycle.STYLE)
+    style = dict(STYLE)
     base = figure_key(_spec(_frame()), style)
     chunked = pl.concat([_frame().head(2), _frame().tail(2)], rechunk=False)
     assert chunked.n_chunks() == 2
@@ -63,7 +64,7 @@ def test_the_code_version_reads_every_figure_module() -> None:
 def test_a_helper_process_draws_the_callers_bytes() -> None:
     """One task through the helper's pipe (python -m pipelines.report.figure_cache) against the
     same spec drawn here, at the settings of this process (not the helper's defaults)."""
-    figures_cycle.configure_figures(dpi=60, formats=("png", "svg"))
+    configure_figures(dpi=60, formats=("png", "svg"))
     spec = _spec(_frame())
     here = spec.render()["fig11_nox"]
     proc = subprocess.Popen(
@@ -71,9 +72,9 @@ def test_a_helper_process_draws_the_callers_bytes() -> None:
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
     )
-    figure_cache._send(proc.stdin, (dict(figures_cycle.STYLE), spec))
+    figure_cache._send(proc.stdin, (dict(STYLE), spec))
     status, answer = figure_cache._receive(proc.stdout)
-    figure_cache._send(proc.stdin, (dict(figures_cycle.STYLE), FigureSpec("x", BARS, (_frame(),))))
+    figure_cache._send(proc.stdin, (dict(STYLE), FigureSpec("x", BARS, (_frame(),))))
     bad_status, bad = figure_cache._receive(proc.stdout)  # a missing argument: the error text
     figure_cache._send(proc.stdin, None)
     assert proc.wait(timeout=60) == 0

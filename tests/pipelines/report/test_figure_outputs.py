@@ -12,12 +12,24 @@ import polars as pl
 import pytest
 from matplotlib.figure import Figure
 
-from pipelines.report import document, figures_cycle, figures_emissions
+from pipelines.report import figures_cycle, figures_emissions
 from pipelines.report import quantities as units
-from pipelines.report.document import (
-    Table,
+from pipelines.report.content import (
+    FIGURE_NOTES,
     campaign_report_blocks,
     figure_caption,
+    figure_formats_of,
+)
+from pipelines.report.document import Table
+from pipelines.report.figure_style import (
+    FIGURE_FORMATS,
+    STYLE,
+    RenderedFigure,
+    configure_figures,
+    figure_files,
+)
+from pipelines.report.render import (
+    MAX_TABLE_COLUMNS,
     frame_to_markdown,
     render_markdown,
     report_files,
@@ -30,11 +42,11 @@ FUELS = ["DF100", "DF90", "DF80", "DF70"]
 @pytest.fixture(autouse=True)
 def default_style() -> Iterator[None]:
     """The shipped defaults (300 dpi, PNG + SVG + PDF), restored after each test."""
-    saved = dict(figures_cycle.STYLE)
-    figures_cycle.configure_figures(dpi=300, formats=figures_cycle.FIGURE_FORMATS)
+    saved = dict(STYLE)
+    configure_figures(dpi=300, formats=FIGURE_FORMATS)
     yield
-    figures_cycle.STYLE.clear()
-    figures_cycle.STYLE.update(saved)
+    STYLE.clear()
+    STYLE.update(saved)
 
 
 def _emissions() -> pl.DataFrame:
@@ -52,7 +64,7 @@ def _captured(monkeypatch: pytest.MonkeyPatch, module: object) -> list[Figure]:
     figs: list[Figure] = []
     real = figures_cycle.figure_png
 
-    def keep(fig: Figure) -> figures_cycle.RenderedFigure:
+    def keep(fig: Figure) -> RenderedFigure:
         figs.append(fig)
         return real(fig)
 
@@ -67,23 +79,23 @@ def test_every_figure_in_three_formats_at_300_dpi() -> None:
     assert set(png.formats) == {"svg", "pdf"}
     assert png.formats["pdf"].startswith(b"%PDF")
     assert b"<svg" in png.formats["svg"][:2000]
-    files = figures_cycle.figure_files("fig11_nox", png)
+    files = figure_files("fig11_nox", png)
     assert sorted(files) == ["fig11_nox.pdf", "fig11_nox.png", "fig11_nox.svg"]
     # the same figure gives the same bytes (no creation date inside)
     again = figures_emissions.plot_grouped_bars(_emissions(), "nox_ppm", "NOx [ppm]")
     assert again.formats == png.formats and bytes(again) == bytes(png)
-    figures_cycle.configure_figures(dpi=150, formats=("png",))
+    configure_figures(dpi=150, formats=("png",))
     small = figures_emissions.plot_grouped_bars(_emissions(), "nox_ppm", "NOx [ppm]")
     assert struct.unpack(">II", small[16:24]) == (1200, 675) and small.formats == {}
     for bad in ({"dpi": 10}, {"formats": ("png", "tiff")}):
         with pytest.raises(ValueError):
-            figures_cycle.configure_figures(**bad)  # type: ignore[arg-type]
+            configure_figures(**bad)  # type: ignore[arg-type]
 
 
 def test_titles_are_captions_and_legends_stay_off_the_data(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    figures_cycle.configure_figures(dpi=72, formats=("png",))  # the layout is the same at any dpi
+    configure_figures(dpi=72, formats=("png",))  # the layout is the same at any dpi
     figs = _captured(monkeypatch, figures_emissions)
     figures_emissions.plot_figures_11_to_14(_emissions(), "c1")
     sr = pl.DataFrame({"op": ["p1"] * 4, "fuel": FUELS, "sr_nominal_pct": [0.0, 10.0, 20.0, 30.0],
@@ -113,21 +125,21 @@ def test_captions_say_what_the_error_bars_are() -> None:
     assert figure_caption("fig10_p3").startswith("Fig. 10. Cylinder pressure")
     assert ", p3" in figure_caption("fig10_p3")
     assert figure_caption("fig99_new") == "fig99_new."  # a figure without a caption: its key
-    document.FIGURE_NOTES["fig99_new"] = ["Error bars: none."]  # the way to add one
+    FIGURE_NOTES["fig99_new"] = ["Error bars: none."]  # the way to add one
     try:
         assert figure_caption("fig99_new") == "fig99_new. Error bars: none."
     finally:
-        del document.FIGURE_NOTES["fig99_new"]
+        del FIGURE_NOTES["fig99_new"]
 
 
 def test_report_links_the_svg_and_pdf_beside_each_png() -> None:
-    figures_cycle.configure_figures(dpi=50)
+    configure_figures(dpi=50)
     figs = figures_emissions.plot_figures_11_to_14(_emissions().select("op", "fuel", "nox_ppm"))
     assert list(figs) == ["fig11_nox"]
     blocks = campaign_report_blocks(
         "c1",
         figures={k: f"{k}.png" for k in figs},
-        figure_formats=document.figure_formats_of(figs.values()),
+        figure_formats=figure_formats_of(figs.values()),
     )
     files = report_files(blocks, figures_png={f"{k}.png": v for k, v in figs.items()})
     for key in figs:
@@ -168,7 +180,7 @@ def test_wide_tables_are_split_with_their_keys_repeated() -> None:
     )
     parts = split_columns(wide)
     assert len(parts) == 3 and all(p.columns[:2] == ["op", "fuel"] for p in parts)
-    assert all(len(p.columns) <= document.MAX_TABLE_COLUMNS for p in parts)
+    assert all(len(p.columns) <= MAX_TABLE_COLUMNS for p in parts)
     assert sum(len(p.columns) - 2 for p in parts) == 20  # every column printed once
     assert [len(p.columns) - 2 for p in parts] == [7, 7, 6]  # balanced, no lone column
     md = render_markdown([Table(wide, "Exhaust")])

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pipelines.cycle.clustering import grid_cells, select_operating_points
+from pipelines.report.figure_style import STYLE
 from pipelines.report.figures_cycle import (
-    STYLE,
     figure_png,
     new_figure,
     plot_gear_vs_time,

@@ -15,23 +15,16 @@ import pytest
 
 from assets.storage.files import write_files_atomic
 from pipelines.ordering import fuel_order
-from pipelines.report.document import (
-    FigureRef,
-    Table,
-    campaign_report_blocks,
-    frame_to_markdown,
-    render_html,
-    render_markdown,
-    report_files,
-    trend_by_op,
-    trend_findings,
-)
-from pipelines.report.figures_cycle import STYLE
+from pipelines.report.content import campaign_report_blocks
+from pipelines.report.document import FigureRef, Table
+from pipelines.report.figure_style import STYLE
 from pipelines.report.figures_emissions import (
     grouped_bar_table,
     plot_figures_11_to_14,
     plot_sr_measured_vs_nominal,
 )
+from pipelines.report.findings import trend_by_op, trend_findings
+from pipelines.report.render import frame_to_markdown, render_html, render_markdown, report_files
 
 FUELS = ["DF100", "DF90", "DF80", "DF70"]
 
@@ -153,7 +146,7 @@ def test_written_report_is_complete(tmp_path) -> None:
 
 
 def test_write_campaign_report_one_call(tmp_path) -> None:
-    from pipelines.report.document import campaign_report_files, mean_by_op_and_fuel
+    from pipelines.report.content import campaign_report_files, mean_by_op_and_fuel
     from pipelines.report.figures_cycle import figure_png, new_figure
 
     em = _emissions().with_columns(campaign=pl.lit("c1"))
@@ -192,7 +185,7 @@ def test_write_campaign_report_one_call(tmp_path) -> None:
 
 
 def test_change_summary_compacts_the_long_sql_answer() -> None:
-    from pipelines.report.document import change_summary
+    from pipelines.report.findings import change_summary
 
     rows = []
     for op, nox_pct, ca50_abs in (("p10", -20.0, 2.0), ("p1", -10.0, 1.0), ("p2", -15.0, 1.5)):
@@ -223,7 +216,8 @@ def test_change_summary_compacts_the_long_sql_answer() -> None:
 def test_op_selection_section_computes_its_paragraph_from_the_table() -> None:
     """Issue 15 §3 section: the paper grid is the grid at the step the k-medoids rows carry; the
     paragraph names the grid's best |error| and the fewest k-medoids points that reach it."""
-    from pipelines.report.document import op_selection_summary, render_markdown
+    from pipelines.report.findings import op_selection_summary
+    from pipelines.report.render import render_markdown
 
     rows = []
     for sel, method, dn, dt, errs in [

@@ -17,14 +17,14 @@ from nptdms import TdmsFile
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.exhaust.emissions import exhaust_flow_from_air, lambda_brettschneider
 from pipelines.exhaust.fuels import DIESEL, fuel_properties
-from pipelines.synthetic import (
+from pipelines.synthetic.campaign import (
     TEMPLATE_PATH,
-    crank_motion_from_truth,
     paper_operating_points,
     read_truth,
-    thermodynamic_loss_angle_deg,
     write_synthetic_campaign,
 )
+from pipelines.synthetic.engine_model import thermodynamic_loss_angle_deg
+from pipelines.synthetic.signals import crank_motion_from_truth
 
 OPS = paper_operating_points().filter(pl.col("op").is_in(["p1", "p7"]))
 FUELS = ("DF100", "DF70")
@@ -351,13 +351,10 @@ def test_cli_synth_from_an_operating_points_file(tmp_path: Path) -> None:
 def test_the_pipeline_decodes_the_bench_to_its_truth(campaign: Path, truth: dict) -> None:
     """Integration with the readers (pipelines.bench.readers / crank_angle): TDC from the motored
     recordings within 0.1 deg of the truth, pegging within 0.05 bar, mean cycle within noise."""
-    from pipelines.bench import (
-        CrankAngleConfig,
-        combine_tdc_estimates,
-        pressure_cycles_from_capture,
-        tdc_from_motored_capture,
-    )
+    from pipelines.bench.config import CrankAngleConfig
+    from pipelines.bench.crank_angle import pressure_cycles_from_capture
     from pipelines.bench.readers import read_pressure_capture
+    from pipelines.bench.tdc import combine_tdc_estimates, tdc_from_motored_capture
 
     cfg = CrankAngleConfig(min_cycles=N_CYCLES)
     camp = read_campaign(campaign)

@@ -12,14 +12,13 @@ from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.combustion.injection import injection_timing
-from pipelines.synthetic import (
-    hardenberg_hase_delay_deg,
-    injector_current_a,
-    injector_current_crossings_s,
+from pipelines.synthetic.campaign import (
     paper_operating_points,
     read_truth,
     write_synthetic_campaign,
 )
+from pipelines.synthetic.injector import hardenberg_hase_delay_deg
+from pipelines.synthetic.signals import injector_current_a, injector_current_crossings_s
 
 
 def test_hardenberg_hase_by_hand():

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from pipelines.exhaust.fuels import DIESEL
-from pipelines.synthetic import dry_exhaust_composition
+from pipelines.synthetic.operating_point import dry_exhaust_composition
 
 
 def test_dry_exhaust_at_stoichiometry_is_the_textbook_co2_max() -> None:

@@ -7,19 +7,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipelines.synthetic import (
+from pipelines.synthetic.campaign import load_bench_template, template_geometry
+from pipelines.synthetic.engine_model import (
     CRANK_STEP_DEG,
-    CrankMotion,
     GasExchange,
-    exhaust_manifold_pressure_pa,
     full_cycle_grid_deg,
     indicated_mean_effective_pressure_pa,
-    intake_manifold_pressure_pa,
-    load_bench_template,
-    solve_operating_point,
-    synthesize_capture,
-    template_geometry,
 )
+from pipelines.synthetic.operating_point import (
+    exhaust_manifold_pressure_pa,
+    intake_manifold_pressure_pa,
+    solve_operating_point,
+)
+from pipelines.synthetic.signals import CrankMotion, synthesize_capture
 
 
 def test_crank_motion_speed_is_the_derivative_and_inverts() -> None:
