@@ -8,7 +8,7 @@ Figures for papers and other tools: :func:`figure_png` renders the PNG at ``STYL
 default) and the same figure in every other format of ``STYLE["formats"]`` (SVG and PDF by
 default), carried on the returned bytes (:class:`RenderedFigure`; :func:`figure_files` names them
 for writing). Titles are not drawn into the image (``STYLE["title_in_image"]`` False): the report
-carries each figure's caption next to it (:mod:`pipelines.report.document`). Legends sit outside
+carries each figure's caption next to it (:mod:`pipelines.report.content`). Legends sit outside
 the axes (:func:`legend_outside`), never over data. :func:`configure_figures` changes dpi and
 formats (the assets read ``CYCLEBENCH_FIGURE_DPI`` / ``CYCLEBENCH_FIGURE_FORMATS``).
 """

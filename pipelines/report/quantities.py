@@ -1,6 +1,6 @@
 """The units table of the report: for every column a report table shows, its human label, its
 unit and the decimals it is printed with. One mapping, :data:`QUANTITIES`, read by
-:mod:`pipelines.report.document` for headers and rounding; nothing is guessed from a column's
+:mod:`pipelines.report.render` for headers and rounding; nothing is guessed from a column's
 name ending (``dpdphi_max_bar_per_deg`` is a pressure-rise rate in bar/°CA, not an angle).
 
 Decimals follow what each quantity is resolved to: analyzer ppm to 1 ppm and % to 0.01 %-points

@@ -1,6 +1,6 @@
 """Start of combustion and ignition delay on the synthetic bench's forward model (issue 14,
 part 1): the bench burns a double Wiebe from a known start and opens its injector a
-Hardenberg-Hase delay plus an opening delay before it (pipelines.synthetic.campaign.injection_plan);
+Hardenberg-Hase delay plus an opening delay before it (pipelines.synthetic.injector.injection_plan);
 the truth's ignition delay is SOC_true - SOI = the Wiebe start - SOI. The analysis's SOC (a threshold
 of 2 % of the peak fuel-burn rate) lags the start by the double Wiebe's own rise to that rate,
 0.14-0.31 deg over the paper's seven OPs with 0 and 30 % LPG (benchmarks/accuracy_burn_angles.py

@@ -403,4 +403,3 @@ def test_excluded_crawler_gear_autom_and_n_lim(trip) -> None:
     s = calculate_gearshift(VEH, _trip(), GearshiftOptions(do_dsc=False, n_lim_rpm=4200)).summary
     assert s["n_max3"] == 4200 and s["g_v_max"] == 5 and s["v_max_v"] == pytest.approx(4200 / 24)
     assert trip.summary["n_max3"] == pytest.approx(24 * trip.summary["v_max_v"])
-

@@ -1,4 +1,4 @@
-"""The report leads with g/km and the three coverages (pipelines/report/document.py)."""
+"""The report leads with g/km and the three coverages (pipelines/report/content.py)."""
 
 import polars as pl
 import pytest
