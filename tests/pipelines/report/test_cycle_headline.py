@@ -1,15 +1,11 @@
-"""The report leads with g/km and the three coverages (pipelines/report/document.py)."""
+"""The report leads with g/km and the three coverages (pipelines/report/content.py)."""
 
 import polars as pl
 import pytest
 
-from pipelines.report.document import (
-    Heading,
-    Paragraph,
-    Table,
-    campaign_report_blocks,
-    render_markdown,
-)
+from pipelines.report.content import campaign_report_blocks
+from pipelines.report.document import Heading, Paragraph, Table
+from pipelines.report.render import render_markdown
 
 RESULTS = pl.DataFrame(
     {
