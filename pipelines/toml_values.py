@@ -80,7 +80,18 @@ def number(
     if default is not None and key not in t:
         return default
     value = _present(t, key, where)
-    full = f"{where}.{key}"
+    return number_value(value, f"{where}.{key}", positive=positive, lo=lo, hi=hi)
+
+
+def number_value(
+    value: Any,
+    full: str,
+    *,
+    positive: bool = False,
+    lo: float | None = None,
+    hi: float | None = None,
+) -> float:
+    """:func:`number` of a value already taken from its table, ``full`` its dotted key."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise TomlValueError(full, "wrong-type", f"{full} must be a number, got {value!r}")
     x = float(value)
@@ -102,8 +113,11 @@ def number(
 
 def integer(t: dict[str, Any], key: str, where: str, *, lo: int = 1) -> int:
     """An integer (never a bool) of at least ``lo``."""
-    value = _present(t, key, where)
-    full = f"{where}.{key}"
+    return integer_value(_present(t, key, where), f"{where}.{key}", lo=lo)
+
+
+def integer_value(value: Any, full: str, *, lo: int = 1) -> int:
+    """:func:`integer` of a value already taken from its table, ``full`` its dotted key."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise TomlValueError(full, "wrong-type", f"{full} must be an integer, got {value!r}")
     if value < lo:
@@ -113,8 +127,11 @@ def integer(t: dict[str, Any], key: str, where: str, *, lo: int = 1) -> int:
 
 def string(t: dict[str, Any], key: str, where: str) -> str:
     """A non-empty string."""
-    value = t.get(key)
-    full = f"{where}.{key}"
+    return string_value(t.get(key), f"{where}.{key}")
+
+
+def string_value(value: Any, full: str) -> str:
+    """:func:`string` of a value already taken from its table (None: absent), ``full`` its key."""
     if not isinstance(value, str) or not value.strip():
         raise TomlValueError(
             full, "wrong-type", f"{full} must be a non-empty string, got {value!r}"
@@ -124,8 +141,11 @@ def string(t: dict[str, Any], key: str, where: str) -> str:
 
 def numbers(t: dict[str, Any], key: str, where: str, *, min_len: int = 2) -> tuple[float, ...]:
     """An array of at least ``min_len`` finite numbers."""
-    value = _present(t, key, where)
-    full = f"{where}.{key}"
+    return numbers_value(_present(t, key, where), f"{where}.{key}", min_len=min_len)
+
+
+def numbers_value(value: Any, full: str, *, min_len: int = 2) -> tuple[float, ...]:
+    """:func:`numbers` of a value already taken from its table, ``full`` its dotted key."""
     if not isinstance(value, list) or len(value) < min_len:
         raise TomlValueError(
             full, "wrong-type", f"{full} must be an array of at least {min_len} numbers"

@@ -16,23 +16,29 @@ and any key ending in ``_source`` or ``_note``, string-valued) anywhere in the T
 
 from __future__ import annotations
 
-import re
 import tomllib
-from collections.abc import Collection, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
-from datetime import date, datetime
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from pipelines import toml_values
+from pydantic import ValidationError
+
+from pipelines import toml_schema
+from pipelines.bench import plausibility
+from pipelines.bench.campaign_schema import INLINE_TABLES, CampaignToml, MeasurementToml
+from pipelines.bench.campaign_schema import MAX_NAME_CHARS as MAX_NAME_CHARS
+from pipelines.bench.campaign_schema import MODES as MODES
+from pipelines.bench.campaign_schema import NAME_PATTERN as NAME_PATTERN
+from pipelines.bench.campaign_schema import SENSOR_UNITS as SENSOR_UNITS
+from pipelines.bench.campaign_schema import name_problem as name_problem
 from pipelines.bench.cylinder_layout import CylinderLayout, parse_cylinder_layout
 from pipelines.bench.mdf4 import (
     EMISSIONS_MDF4,
     FUEL_SCALES_MDF4,
     PRESSURE_MDF4,
     ChannelRef,
-    parse_channel_map,
 )
 from pipelines.bench.rules import RULE_IDS as RULE_IDS
 from pipelines.bench.rules import RULES as RULES
@@ -45,14 +51,9 @@ from pipelines.combustion.noise import (
     ATTENUATION_NONE,
     DEFAULT_STRUCTURE_ATTENUATION,
     AttenuationTable,
-    validate_structure_attenuation,
 )
-from pipelines.errors import ConfigError
-from pipelines.exhaust.fuels import fuel_properties
-from pipelines.toml_values import TomlValueError
-from pipelines.units import ZERO_CELSIUS_K
+from pipelines.exhaust.accuracy import UncertaintySpec
 
-NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]+")
 PRESSURE_FILE_NAMES: tuple[str, ...] = (
     "pressure.tdms",
     "pressure.csv",
@@ -60,14 +61,7 @@ PRESSURE_FILE_NAMES: tuple[str, ...] = (
     "pressure_ca.csv",
     PRESSURE_MDF4,
 )
-SENSOR_UNITS: tuple[str, ...] = ("bar", "V")
-MODES: tuple[str, ...] = ("fired", "motored")
 DEFAULT_MAX_TOML_BYTES = 1_000_000
-MAX_NAME_CHARS = 100
-"""Longest campaign, measurement, file, op or fuel name (an extension of docs/bench_data.md).
-Names become path components of the warehouse, and the longest derived from a name is about
-``.<campaign>_<figure key>.png.<8 random>.tmp`` or ``measurement=<name>``, a few dozen characters
-beyond it; file systems allow 255 bytes per component, so 100 leaves room for every one."""
 
 
 @dataclass(frozen=True)
@@ -136,6 +130,9 @@ class Campaign:
     structure attenuation (None: the A-weighted cylinder pressure level alone)."""
     structure_attenuation_source: str = ATTENUATION_DEFAULT
     """Where ``structure_attenuation`` comes from (:mod:`pipelines.combustion.noise`)."""
+    uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
+    """Extension ``[uncertainty]``: the instrument accuracies of the GUM budgets, with their
+    defaults (:class:`pipelines.exhaust.accuracy.UncertaintySpec`)."""
 
 
 @dataclass(frozen=True)
@@ -161,20 +158,6 @@ class Measurement:
 
 
 # ----------------------------------------------------------------------------- path checks
-
-
-def name_problem(name: str, what: str) -> tuple[str, str] | None:
-    """``(rule, detail)`` when ``name`` breaks the naming rules, else None: ``[A-Za-z0-9._-]+``
-    without ``..`` (docs/bench_data.md, Layout) and at most :data:`MAX_NAME_CHARS` characters."""
-    if not NAME_PATTERN.fullmatch(name) or ".." in name:
-        return "invalid-name", f"{what} name {name!r} must match [A-Za-z0-9._-]+ without '..'"
-    if len(name) > MAX_NAME_CHARS:
-        return (
-            "name-too-long",
-            f"{what} name {name[:24]!r}... has {len(name)} characters; at most "
-            f"{MAX_NAME_CHARS} are accepted (warehouse paths are built from it)",
-        )
-    return None
 
 
 def check_name(path: Path, what: str) -> None:
@@ -249,104 +232,22 @@ def _load_toml(path: Path, landing_dir: Path) -> dict[str, Any]:
         raise fail(path, "invalid-toml", f"does not parse as TOML: {exc}") from exc
 
 
-# ----------------------------------------------------------------------------- typed getters
-
-
-@contextmanager
-def _contract_rule(path: Path) -> Iterator[None]:
-    """A broken TOML value rule (:mod:`pipelines.toml_values`) as the contract's error for ``path``."""
+def _schema(path: Path, model: type[toml_schema.TomlTable], doc: dict[str, Any], **context: Any):
+    """``doc`` validated by its schema (:mod:`pipelines.bench.campaign_schema`); the first broken
+    rule raised as the contract's error for ``path``, naming the key."""
     try:
-        yield
-    except TomlValueError as exc:
-        raise fail(path, exc.rule, exc.detail) from None
-
-
-def _check_keys(
-    path: Path, table: dict[str, Any], where: str, required: set[str], optional: set[str]
-) -> None:
-    with _contract_rule(path):
-        toml_values.check_keys(table, where, required, optional)
-
-
-def _table(path: Path, doc: dict[str, Any], key: str) -> dict[str, Any]:
-    with _contract_rule(path):
-        return toml_values.table(doc, key)
-
-
-def _number(
-    path: Path,
-    table: dict[str, Any],
-    key: str,
-    where: str,
-    *,
-    positive: bool = False,
-    lo: float | None = None,
-    hi: float | None = None,
-) -> float:
-    with _contract_rule(path):
-        return toml_values.number(table, key, where, positive=positive, lo=lo, hi=hi)
-
-
-def _integer(path: Path, table: dict[str, Any], key: str, where: str, *, lo: int = 1) -> int:
-    with _contract_rule(path):
-        return toml_values.integer(table, key, where, lo=lo)
-
-
-def _string(path: Path, table: dict[str, Any], key: str, where: str) -> str:
-    with _contract_rule(path):
-        return toml_values.string(table, key, where)
+        return model.model_validate(doc, context={"path": path, **context})
+    except ValidationError as exc:
+        broken = toml_schema.refusal(exc, path.name, inline=INLINE_TABLES)
+        raise fail(path, broken.rule, broken.detail) from None
 
 
 # ----------------------------------------------------------------------------- campaign.toml
 
 
-def _fuel_spec(path: Path, name: str, table: Any) -> FuelSpec:
-    where = f"[fuels.{name}]"
-    if (problem := name_problem(name, "fuel")) is not None:
-        raise fail(path, *problem)
-    if not isinstance(table, dict):
-        raise fail(path, "wrong-type", f"{where} must be a table")
-    _check_keys(path, table, where, {"diesel_energy_share"}, {"gas", "gas_composition"})
-    share = _number(path, table, "diesel_energy_share", where, lo=0.0, hi=1.0)
-    gas = _string(path, table, "gas", where) if "gas" in table else None
-    composition: dict[str, float] = {}
-    if "gas_composition" in table:
-        comp = table["gas_composition"]
-        if not isinstance(comp, dict) or not comp:
-            raise fail(path, "wrong-type", f"{where}.gas_composition must be a non-empty table")
-        for species in comp:
-            composition[species] = _number(
-                path, comp, species, f"{where}.gas_composition", lo=0.0, hi=1.0
-            )
-        total = sum(composition.values())
-        if abs(total - 1.0) > 1e-3:
-            raise fail(
-                path,
-                "invalid-value",
-                f"{where}.gas_composition mass fractions sum to {total:.4f}, not 1",
-            )
-        if gas is None:
-            raise fail(path, "missing-key", f"{where} has gas_composition but no gas")
-    if share < 1.0 and gas is None:
-        raise fail(
-            path, "missing-key", f"{where} diesel_energy_share {share} < 1 needs a gas = ... key"
-        )
-    if gas is not None:
-        # the emissions stage needs the gas's properties: an unknown gas is this file's fault,
-        # found when the campaign is read (once failed the emissions step of every campaign)
-        try:
-            fuel_properties(gas, composition or None)
-        except ConfigError as exc:
-            raise fail(
-                path,
-                "unknown-gas",
-                f"{where} gas = {gas!r}{' with its gas_composition' if composition else ''}: {exc}",
-            ) from None
-    return FuelSpec(name, share, gas, composition)
-
-
 def read_campaign(campaign_dir: Path) -> Campaign:
-    """Parse and validate ``<campaign>/campaign.toml`` (docs/bench_data.md, campaign.toml).
+    """Parse and validate ``<campaign>/campaign.toml`` (docs/bench_data.md, campaign.toml) by
+    its schema (:class:`pipelines.bench.campaign_schema.CampaignToml`).
 
     The landing folder is the campaign folder's parent: nothing may resolve outside it.
     """
@@ -356,212 +257,59 @@ def read_campaign(campaign_dir: Path) -> Campaign:
     check_inside(campaign_dir, landing)
     path = campaign_dir / "campaign.toml"
     doc = _load_toml(path, landing)
-    _check_keys(
-        path,
-        doc,
-        "campaign.toml",
-        {"engine", "encoder", "pressure_sensor", "fuels"},
-        {"tdc", "mdf4", "ambient", "vehicle", "injection", "uncertainty", "cylinders", "noise"},
-    )
-    vehicle = _string(path, doc, "vehicle", "campaign.toml") if "vehicle" in doc else None
-
-    eng = _table(path, doc, "engine")
-    _check_keys(
-        path,
-        eng,
-        "[engine]",
-        {
-            "name",
-            "cylinders",
-            "bore_mm",
-            "stroke_mm",
-            "conrod_mm",
-            "compression_ratio",
-            "indicated_cylinder",
-        },
-        {"firing_order"},
-    )
-    cylinders = _integer(path, eng, "cylinders", "[engine]")
-    indicated = _integer(path, eng, "indicated_cylinder", "[engine]")
-    if indicated > cylinders:
-        raise fail(
-            path,
-            "invalid-value",
-            f"[engine].indicated_cylinder {indicated} > cylinders {cylinders}",
-        )
-    bore = _number(path, eng, "bore_mm", "[engine]", positive=True)
-    stroke = _number(path, eng, "stroke_mm", "[engine]", positive=True)
-    conrod = _number(path, eng, "conrod_mm", "[engine]", positive=True)
-    cr = _number(path, eng, "compression_ratio", "[engine]", positive=True)
-    try:
-        geometry = CylinderGeometry.from_mm(bore, stroke, conrod, cr)
-    except ValueError as exc:
-        raise fail(path, "invalid-value", f"[engine] geometry: {exc}") from exc
-    from pipelines.bench import plausibility
-
-    plausibility.check_engine_geometry(path, cylinders, bore, stroke, conrod, cr)
-
-    enc = _table(path, doc, "encoder")
-    _check_keys(path, enc, "[encoder]", {"pulses_per_rev"}, {"index_to_tdc_deg", "loss_angle_deg"})
-    ppr = _integer(path, enc, "pulses_per_rev", "[encoder]", lo=2)
-    index_to_tdc = (
-        _number(path, enc, "index_to_tdc_deg", "[encoder]", lo=-720.0, hi=720.0)
-        if "index_to_tdc_deg" in enc
-        else None
-    )
-    loss_angle = (
-        _number(path, enc, "loss_angle_deg", "[encoder]", lo=0.0, hi=5.0)
-        if "loss_angle_deg" in enc
-        else None
-    )
-
-    sensor = _table(path, doc, "pressure_sensor")
-    _check_keys(path, sensor, "[pressure_sensor]", {"unit"}, {"bar_per_volt"})
-    unit = sensor["unit"]
-    if unit not in SENSOR_UNITS:
-        raise fail(path, "invalid-unit", f"[pressure_sensor].unit {unit!r} must be 'bar' or 'V'")
-    if unit == "V" and "bar_per_volt" not in sensor:
-        raise fail(path, "missing-key", "[pressure_sensor].bar_per_volt is required when unit='V'")
-    bar_per_volt = (
-        _number(path, sensor, "bar_per_volt", "[pressure_sensor]", positive=True)
-        if "bar_per_volt" in sensor
-        else 1.0
-    )
-
-    intake_h2o = None
-    if "ambient" in doc:  # extension: intake humidity for the NOx correction
-        ambient = _table(path, doc, "ambient")
-        _check_keys(path, ambient, "[ambient]", set(), {"intake_h2o_mol_per_mol"})
-        if "intake_h2o_mol_per_mol" in ambient:
-            from pipelines.exhaust.humidity import INTAKE_H2O_MAX_MOL_PER_MOL
-
-            intake_h2o = _number(
-                path, ambient, "intake_h2o_mol_per_mol", "[ambient]", lo=0.0,
-                hi=INTAKE_H2O_MAX_MOL_PER_MOL,
-            )  # fmt: skip
-
-    fuels_table = _table(path, doc, "fuels")
-    if not fuels_table:
-        raise fail(path, "missing-key", "[fuels] must define at least one fuel")
-    fuels = {name: _fuel_spec(path, name, t) for name, t in fuels_table.items()}
-    from pipelines.exhaust.uncertainty import uncertainty_spec
-
-    uncertainty_spec(doc, path)  # extension [uncertainty]: refused here when misspelt or negative
-
-    measured_tdc = _measured_tdc(path, doc, index_to_tdc)
-    mdf4_table = _table(path, doc, "mdf4") if "mdf4" in doc else {}
-    _check_keys(path, mdf4_table, "[mdf4]", set(), {"channels"})
-    mdf4_channels = (
-        parse_channel_map(path, mdf4_table["channels"]) if "channels" in mdf4_table else {}
-    )
-    injection_signal, injection_fraction = "current", 0.10
-    if "injection" in doc:
-        inj = _table(path, doc, "injection")
-        _check_keys(path, inj, "[injection]", {"signal"}, {"threshold_fraction"})
-        injection_signal = _string(path, inj, "signal", "[injection]")
-        if injection_signal not in ("current", "needle_lift"):
-            raise fail(
-                path,
-                "invalid-value",
-                f"[injection].signal {injection_signal!r} must be 'current' or 'needle_lift'",
-            )
-        if "threshold_fraction" in inj:
-            injection_fraction = _number(
-                path, inj, "threshold_fraction", "[injection]", lo=0.01, hi=0.9
-            )
-
-    attenuation, attenuation_source = _structure_attenuation(path, doc)
+    toml: CampaignToml = _schema(path, CampaignToml, doc)
+    eng = toml.engine
     layout = parse_cylinder_layout(
         path,
-        eng,
-        _table(path, doc, "cylinders") if "cylinders" in doc else None,
-        cylinders=cylinders,
-        indicated=indicated,
+        {"firing_order": eng.firing_order} if eng.firing_order is not None else {},
+        toml.cylinders,
+        cylinders=eng.cylinders,
+        indicated=eng.indicated_cylinder,
     )
+    if toml.noise is None:
+        attenuation, attenuation_source = DEFAULT_STRUCTURE_ATTENUATION, ATTENUATION_DEFAULT
+    else:
+        attenuation = toml.noise.table
+        attenuation_source = ATTENUATION_CAMPAIGN if attenuation is not None else ATTENUATION_NONE
+    tdc = toml.tdc
+    injection = toml.injection
     return Campaign(
         name=campaign_dir.name,
         path=campaign_dir,
-        engine_name=_string(path, eng, "name", "[engine]"),
-        cylinders=cylinders,
-        geometry=geometry,
-        indicated_cylinder=indicated,
-        pulses_per_rev=ppr,
-        index_to_tdc_deg=index_to_tdc,
-        pressure_unit=unit,
-        bar_per_volt=bar_per_volt,
-        fuels=fuels,
+        engine_name=eng.name,
+        cylinders=eng.cylinders,
+        geometry=eng.geometry,
+        indicated_cylinder=eng.indicated_cylinder,
+        pulses_per_rev=toml.encoder.pulses_per_rev,
+        index_to_tdc_deg=toml.encoder.index_to_tdc_deg,
+        pressure_unit=toml.pressure_sensor.unit,
+        bar_per_volt=toml.pressure_sensor.bar_per_volt or 1.0,
+        fuels={
+            name: FuelSpec(name, f.diesel_energy_share, f.gas, f.gas_composition)
+            for name, f in toml.fuels.items()
+        },
         raw=doc,
-        loss_angle_deg=loss_angle,
-        measured_tdc=measured_tdc,
-        mdf4_channels=mdf4_channels,
+        loss_angle_deg=toml.encoder.loss_angle_deg,
+        measured_tdc=(
+            MeasuredTdc(tdc.measured_deg, tdc.source.strip() or "measured", tdc.uncertainty_deg)
+            if tdc is not None
+            else None
+        ),
+        mdf4_channels=toml.mdf4.channels,
         cylinder_layout=layout,
-        vehicle=vehicle,
-        intake_h2o_mol_per_mol=intake_h2o,
-        injection_signal=injection_signal,
-        injection_threshold_fraction=injection_fraction,
+        vehicle=toml.vehicle,
+        intake_h2o_mol_per_mol=toml.ambient.intake_h2o_mol_per_mol,
+        injection_signal=injection.signal if injection is not None else "current",
+        injection_threshold_fraction=(
+            injection.threshold_fraction if injection is not None else 0.10
+        ),
         structure_attenuation=attenuation,
         structure_attenuation_source=attenuation_source,
+        uncertainty=toml.uncertainty,
     )
-
-
-def _structure_attenuation(path: Path, doc: dict[str, Any]) -> tuple[AttenuationTable | None, str]:
-    """Extension ``[noise]``: the combustion-noise meter's structure attenuation,
-    ``structure_attenuation_hz`` (strictly increasing, positive) and ``structure_attenuation_db``
-    (one finite value per frequency), both required in the table; both empty (``[]``) for the
-    pure A-weighted level. Without ``[noise]`` the assumed default table."""
-    if "noise" not in doc:
-        return DEFAULT_STRUCTURE_ATTENUATION, ATTENUATION_DEFAULT
-    noise_table = _table(path, doc, "noise")
-    keys = {"structure_attenuation_hz", "structure_attenuation_db"}
-    _check_keys(path, noise_table, "[noise]", keys, set())
-    with _contract_rule(path):
-        hz = toml_values.numbers(noise_table, "structure_attenuation_hz", "[noise]", min_len=0)
-        db = toml_values.numbers(noise_table, "structure_attenuation_db", "[noise]", min_len=0)
-    try:
-        table = validate_structure_attenuation(hz, db)
-    except ValueError as exc:
-        raise fail(path, "invalid-value", f"[noise] {exc}") from None
-    return table, ATTENUATION_CAMPAIGN if table is not None else ATTENUATION_NONE
-
-
-def _measured_tdc(
-    path: Path, doc: dict[str, Any], index_to_tdc_deg: float | None
-) -> MeasuredTdc | None:
-    """``[tdc]``: ``measured_deg`` (required), ``uncertainty_deg`` (>= 0, optional), ``source``
-    (text, default "measured"); refused beside ``[encoder] index_to_tdc_deg`` (two TDCs)."""
-    if "tdc" not in doc:
-        return None
-    table = _table(path, doc, "tdc")
-    _check_keys(path, table, "[tdc]", {"measured_deg"}, {"uncertainty_deg"})
-    if index_to_tdc_deg is not None:
-        raise fail(
-            path,
-            "invalid-value",
-            f"[tdc] measured_deg and [encoder] index_to_tdc_deg = {index_to_tdc_deg} both give "
-            "the TDC; keep one of them",
-        )
-    measured = _number(path, table, "measured_deg", "[tdc]", lo=-720.0, hi=720.0)
-    uncertainty = (
-        _number(path, table, "uncertainty_deg", "[tdc]", lo=0.0, hi=10.0)
-        if "uncertainty_deg" in table
-        else None
-    )
-    source = table.get("source", "measured")
-    return MeasuredTdc(measured, source.strip() or "measured", uncertainty)
 
 
 # ----------------------------------------------------------------------------- measurement.toml
-
-_MEASUREMENT_REQUIRED = {
-    "op",
-    "mode",
-    "speed_rpm",
-    "torque_nm",
-    "intake_manifold_pressure_bar",
-    "intake_air_temperature_c",
-    "ambient_pressure_bar",
-    "recorded_at",
-}
 
 
 def _find_pressure_file(measurement_dir: Path) -> Path:
@@ -584,7 +332,8 @@ def _find_pressure_file(measurement_dir: Path) -> Path:
 def read_measurement(
     measurement_dir: Path, campaign: Campaign, *, require_logs: bool = True
 ) -> Measurement:
-    """Parse and validate ``<measurement>/measurement.toml`` against its campaign.
+    """Parse and validate ``<measurement>/measurement.toml`` against its campaign, by its schema
+    (:class:`pipelines.bench.campaign_schema.MeasurementToml`).
 
     Fired measurements need ``emissions.csv`` and ``fuel_scales.csv`` (docs/bench_data.md layout)
     unless ``require_logs`` is False; the log contents are validated by ``pipelines.bench.readers``.
@@ -596,39 +345,14 @@ def read_measurement(
     check_unique_name(measurement_dir, "measurement")
     path = measurement_dir / "measurement.toml"
     doc = _load_toml(path, landing)
-    _check_keys(path, doc, "measurement.toml", _MEASUREMENT_REQUIRED, {"fuel"})
-    where = "measurement.toml"
-
-    mode = _string(path, doc, "mode", where)
-    if mode not in MODES:
-        raise fail(path, "invalid-value", f"mode {mode!r} must be 'fired' or 'motored'")
-    op = _string(path, doc, "op", where)
-    if (problem := name_problem(op, "op")) is not None:
-        raise fail(path, *problem)
-    fuel: str | None = None
-    if mode == "fired":
-        if "fuel" not in doc:
-            raise fail(path, "missing-key", "fired measurements need fuel = <a key of [fuels]>")
-        fuel = _string(path, doc, "fuel", where)
-    elif "fuel" in doc:  # ignored when motored, but still checked against the campaign
-        fuel = _string(path, doc, "fuel", where)
-    if fuel is not None and fuel not in campaign.fuels:
-        raise fail(
-            path,
-            "unknown-fuel",
-            f"fuel {fuel!r} is not in [fuels] of {campaign.path / 'campaign.toml'}; "
-            f"known: {sorted(campaign.fuels)}",
-        )
-    if mode == "motored":
-        fuel = None
-
-    recorded = doc["recorded_at"]
-    if isinstance(recorded, datetime):
-        recorded_at = recorded
-    elif isinstance(recorded, date) and not isinstance(recorded, datetime):
-        recorded_at = datetime.combine(recorded, datetime.min.time())
-    else:
-        raise fail(path, "wrong-type", f"recorded_at must be a TOML date-time, got {recorded!r}")
+    toml: MeasurementToml = _schema(
+        path,
+        MeasurementToml,
+        doc,
+        fuels=campaign.fuels,
+        campaign_toml=campaign.path / "campaign.toml",
+    )
+    mode = toml.mode
 
     pressure_file = _find_pressure_file(measurement_dir)
     check_name(pressure_file, "file")
@@ -655,19 +379,7 @@ def read_measurement(
             raise fail(p, "missing-file", "fired measurements need this log (docs/bench_data.md)")
         return None
 
-    set_points = {
-        "speed_rpm": _number(path, doc, "speed_rpm", where, positive=True),
-        "torque_nm": _number(path, doc, "torque_nm", where),
-        "intake_manifold_pressure_bar": _number(
-            path, doc, "intake_manifold_pressure_bar", where, positive=True
-        ),
-        "intake_air_temperature_c": _number(
-            path, doc, "intake_air_temperature_c", where, lo=-ZERO_CELSIUS_K
-        ),
-        "ambient_pressure_bar": _number(path, doc, "ambient_pressure_bar", where, positive=True),
-    }
-    from pipelines.bench import plausibility
-
+    set_points = toml.set_points
     plausibility.check_set_points(
         path,
         mode=mode,
@@ -678,11 +390,11 @@ def read_measurement(
         campaign=campaign.name,
         name=measurement_dir.name,
         path=measurement_dir,
-        op=op,
-        fuel=fuel,
+        op=toml.op,
+        fuel=toml.fuel if mode == "fired" else None,
         mode=mode,
         **set_points,
-        recorded_at=recorded_at,
+        recorded_at=toml.recorded_at,
         pressure_file=pressure_file,
         emissions_file=log("emissions.csv", EMISSIONS_MDF4),
         fuel_scales_file=log("fuel_scales.csv", FUEL_SCALES_MDF4),
@@ -762,8 +474,6 @@ def check_operating_point(
             "with the vehicle and grid this campaign was planned with",
         )
     if isinstance(known_ops, Mapping):
-        from pipelines.bench import plausibility
-
         plausibility.check_operating_point_set_point(
             measurement.path / "measurement.toml",
             measurement.op,

@@ -1,257 +1,47 @@
 """Measurement uncertainty of the fuel flows, the substitution ratio and the brake-specific
-emissions, evaluated by the GUM (docs/method.md §11).
-
-Method. JCGM 100:2008 (GUM) law of propagation of uncertainty for uncorrelated inputs, Eq. (10):
-u_c^2(y) = sum_i (c_i u(x_i))^2 with sensitivity coefficients c_i = df/dx_i, evaluated here by
-central differences of the project's own analysis function (GUM 5.1.3: c_i may be evaluated
-numerically); the analytic forms for SR are given where they are short. A Type B standard
-uncertainty from an accuracy limit +-a of a data sheet or a standard is a / sqrt(3) (rectangular
-distribution, GUM 4.3.7). The propagation is checked against the Monte Carlo method of JCGM
-101:2008 (§7, Gaussian inputs) in the tests.
+emissions: the GUM budgets (docs/method.md §11) of one measurement and of the cycle weighting,
+built with the tools of :mod:`pipelines.exhaust.gum` from the instrument accuracies a campaign
+states (:class:`pipelines.exhaust.accuracy.UncertaintySpec`, campaign.toml ``[uncertainty]``).
 
 Random and systematic parts. Each budget is split into the part that is independent between
 measurements (Type A: the scatter of the window means, the fitted slope's standard error) and the
 part shared by every measurement of a campaign (Type B: instrument calibration, analyzer and
 torque accuracy). A difference between two fuels at one OP on the same bench carries the random
 parts of both, the systematic ones cancelling to first order (GUM 5.2, correlated inputs with
-r = 1: u^2(y1 - y2) = u_A^2(y1) + u_A^2(y2) + (u_B,rel (y1 - y2))^2).
-
-Defaults (``[uncertainty]`` in campaign.toml overrides each; docs/bench_data.md):
-- scales: gain (calibration) limit 0.5 % of reading (40 CFR 1065.320(c): calibration references
-  traceable within +-0.5 %); resolution from the log (its smallest step) unless stated;
-- analyzers: +-2 % of reading (IMO NOx Technical Code 2008, §5.5.1.3: the calibration curve
-  within +-2 % of each calibration point), no full-scale term unless the range is stated;
-- torque +-1 % and speed +-0.5 % of reading: the "of max" figures of 40 CFR 1065.205 Table 1,
-  with "max" the mode's own value (its note: the peak expected over the test interval, which is
-  the point itself for a steady mode);
-- air flow meter +-2 % of reading (assumed: the order of 40 CFR 1065.205's flow meters);
-- the SR set point (the EGCU's energy share against campaign.toml's nominal): standard
-  uncertainty 2 / sqrt(3) %-points, the project's SR tolerance band
-  (:data:`pipelines.exhaust.fuel_flow.SR_TOLERANCE_PCT`) read as a rectangular limit.
+r = 1: u^2(y1 - y2) = u_A^2(y1) + u_A^2(y2) + (u_B,rel (y1 - y2))^2,
+:func:`pipelines.exhaust.gum.difference_uncertainty`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.fuel_flow import SR_TOLERANCE_PCT, FuelFlow, fuel_flows_from_log
-from pipelines.toml_values import is_doc_key
-
-SQRT3 = math.sqrt(3.0)
-
-
-# --- the GUM machinery ------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Budget:
-    """An uncertainty budget of one output: value, combined standard uncertainty and each
-    input's contribution |c_i| u(x_i) (same unit as the value)."""
-
-    value: float
-    u: float
-    contributions: dict[str, float]
-
-
-def propagate(
-    f: Callable[[Mapping[str, float]], float],
-    x: Mapping[str, float],
-    u: Mapping[str, float],
-    *,
-    rel_step: float = 1e-3,
-) -> Budget:
-    """GUM Eq. (10) for uncorrelated inputs: u_c^2 = sum (c_i u_i)^2, c_i by a central
-    difference of ``f`` with step h_i = rel_step u_i (the linearisation over +-u_i/1000: the
-    first-order GUM, not a finite-step Monte Carlo). Inputs with u_i = 0 contribute nothing."""
-    y0 = float(f(x))
-    contributions: dict[str, float] = {}
-    for name, ui in u.items():
-        if not ui > 0.0:
-            contributions[name] = 0.0
-            continue
-        h = rel_step * ui
-        hi = float(f({**x, name: x[name] + h}))
-        lo = float(f({**x, name: x[name] - h}))
-        contributions[name] = abs((hi - lo) / (2.0 * h)) * ui
-    total = math.sqrt(sum(c * c for c in contributions.values()))
-    return Budget(y0, total, contributions)
-
-
-def monte_carlo(
-    f: Callable[[Mapping[str, float]], float],
-    x: Mapping[str, float],
-    u: Mapping[str, float],
-    *,
-    n: int = 2000,
-    seed: int = 0,
-) -> tuple[float, float]:
-    """JCGM 101:2008 §7: ``n`` draws of every input from N(x_i, u_i^2), the output's mean and
-    standard deviation (the standard uncertainty)."""
-    rng = np.random.default_rng(seed)
-    draws = np.empty(n)
-    for k in range(n):
-        xi = {name: x[name] + u.get(name, 0.0) * rng.standard_normal() for name in x}
-        draws[k] = f(xi)
-    return float(draws.mean()), float(draws.std(ddof=1))
-
-
-def limit_to_standard(
-    value: npt.ArrayLike,
-    pct_of_reading: float,
-    pct_of_full_scale: float = 0.0,
-    full_scale: float = 0.0,
-) -> np.ndarray:
-    """Standard uncertainty of an accuracy limit +-a, a = max(pct_of_reading |x|,
-    pct_of_full_scale FS) / 100, read as a rectangular distribution: u = a / sqrt(3) (GUM 4.3.7)."""
-    v = np.abs(np.asarray(value, dtype=np.float64))
-    a = np.maximum(pct_of_reading * v, pct_of_full_scale * full_scale) / 100.0
-    return a / SQRT3
-
-
-# --- what a campaign states ----------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Accuracy:
-    """An instrument's accuracy limit: +-(max of % of reading, % of full scale)."""
-
-    pct_of_reading: float
-    pct_of_full_scale: float = 0.0
-    full_scale: float = 0.0
-
-    def standard(self, value: float) -> float:
-        """Standard uncertainty at ``value`` (:func:`limit_to_standard`)."""
-        return float(
-            limit_to_standard(value, self.pct_of_reading, self.pct_of_full_scale, self.full_scale)
-        )
-
-
-ANALYZER_CHANNELS = ("nox_ppm", "co_ppm", "co2_pct", "o2_pct", "hc_ppm")
-
-
-def _default_analyzers() -> dict[str, Accuracy]:
-    return {c: Accuracy(2.0) for c in ANALYZER_CHANNELS}
-
-
-@dataclass(frozen=True)
-class UncertaintySpec:
-    """The ``[uncertainty]`` table of campaign.toml with its defaults (module docstring)."""
-
-    analyzer: dict[str, Accuracy] = field(default_factory=_default_analyzers)
-    torque: Accuracy = Accuracy(1.0)
-    speed: Accuracy = Accuracy(0.5)
-    air_flow: Accuracy = Accuracy(2.0)
-    scale_calibration_pct: float = 0.5
-    """Gain limit of each scale, % of reading (rectangular)."""
-    scale_resolution_g: float | None = None
-    """Readout step of the scales; None: the smallest step found in the log."""
-    scale_gain_correlation: float = 0.0
-    """Correlation of the two scales' gain errors (1: calibrated with the same weights)."""
-    sr_setpoint_pct: float = SR_TOLERANCE_PCT / SQRT3
-    """Standard uncertainty of the SR set point against the nominal, %-points."""
-    tdc_deg: float | None = None
-    """Standard uncertainty of TDC, deg; None: a probe's ``[tdc] uncertainty_deg``, else 0.1 deg
-    when TDC is given (index_to_tdc_deg, [tdc]), 0.2 deg when found from the motored peak and the
-    loss angle (pipelines.combustion.uncertainty)."""
-    pressure_gain_pct: float = 0.5
-    """Standard uncertainty of the pressure sensor's sensitivity, %."""
-    pegging_bar: float = 0.01
-    """Standard uncertainty of the pegging level (the intake manifold pressure), bar."""
-
-
-_ACCURACY_KEYS = {"pct_of_reading", "pct_of_full_scale", "full_scale"}
-
-
-def _accuracy(path: Path, where: str, table: Any, default: Accuracy) -> Accuracy:
-    if not isinstance(table, dict):
-        raise BenchDataError(path, "invalid-value", f"{where} must be a table, got {table!r}")
-    table = {k: v for k, v in table.items() if not is_doc_key(k, v)}
-    unknown = set(table) - _ACCURACY_KEYS
-    if unknown:
-        raise BenchDataError(
-            path,
-            "unknown-key",
-            f"{where}: unknown keys {sorted(unknown)}; use {sorted(_ACCURACY_KEYS)}",
-        )
-    values = {k: _non_negative(path, where, k, table[k]) for k in table}
-    return replace(default, **values)
-
-
-def _non_negative(path: Path, where: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0.0:
-        raise BenchDataError(
-            path, "invalid-value", f"{where}.{key} = {value!r} must be a number >= 0"
-        )
-    return float(value)
-
-
-_SCALARS = {
-    "scale_calibration_pct",
-    "scale_resolution_g",
-    "scale_gain_correlation",
-    "sr_setpoint_pct",
-    "tdc_deg",
-    "pressure_gain_pct",
-    "pegging_bar",
-}
-_TABLES = {"analyzer", "torque", "speed", "air_flow"}
-
-
-def uncertainty_spec(
-    raw_campaign: Mapping[str, Any], path: str | Path = "campaign.toml"
-) -> UncertaintySpec:
-    """The :class:`UncertaintySpec` of a parsed campaign.toml (its optional ``[uncertainty]``
-    table; absent: every default). A bad key or value raises ``BenchDataError`` naming it."""
-    path = Path(path)
-    table = raw_campaign.get("uncertainty", {})
-    if not isinstance(table, dict):
-        raise BenchDataError(path, "invalid-value", "[uncertainty] must be a table")
-    table = {k: v for k, v in table.items() if not is_doc_key(k, v)}
-    unknown = set(table) - _SCALARS - _TABLES
-    if unknown:
-        raise BenchDataError(
-            path,
-            "unknown-key",
-            f"[uncertainty]: unknown keys {sorted(unknown)}; use {sorted(_SCALARS | _TABLES)}",
-        )
-    spec = UncertaintySpec()
-    kw: dict[str, Any] = {
-        k: _non_negative(path, "[uncertainty]", k, table[k]) for k in _SCALARS & set(table)
-    }
-    if kw.get("scale_gain_correlation", 0.0) > 1.0:
-        raise BenchDataError(
-            path, "invalid-value", "[uncertainty].scale_gain_correlation must lie in [0, 1]"
-        )
-    for name in ("torque", "speed", "air_flow"):
-        if name in table:
-            kw[name] = _accuracy(path, f"[uncertainty.{name}]", table[name], getattr(spec, name))
-    if "analyzer" in table:
-        an = table["analyzer"]
-        if isinstance(an, dict):
-            an = {k: v for k, v in an.items() if not is_doc_key(k, v)}
-        if not isinstance(an, dict) or set(an) - set(ANALYZER_CHANNELS):
-            raise BenchDataError(
-                path,
-                "unknown-key",
-                f"[uncertainty.analyzer] holds one table per channel of {list(ANALYZER_CHANNELS)}",
-            )
-        kw["analyzer"] = {
-            c: _accuracy(path, f"[uncertainty.analyzer.{c}]", an[c], spec.analyzer[c])
-            if c in an
-            else spec.analyzer[c]
-            for c in ANALYZER_CHANNELS
-        }
-    return replace(spec, **kw)
-
+# The GUM tools, the [uncertainty] table and the report's significance sentences moved to
+# pipelines.exhaust.gum, .accuracy and .significance; they are imported here under their names
+# as well (the package's export table and the report still import them from this module).
+from pipelines.exhaust.accuracy import ANALYZER_CHANNELS as ANALYZER_CHANNELS
+from pipelines.exhaust.accuracy import Accuracy as Accuracy
+from pipelines.exhaust.accuracy import UncertaintySpec as UncertaintySpec
+from pipelines.exhaust.accuracy import uncertainty_spec as uncertainty_spec
+from pipelines.exhaust.fuel_flow import FuelFlow, fuel_flows_from_log
+from pipelines.exhaust.gum import SQRT3 as SQRT3
+from pipelines.exhaust.gum import Budget as Budget
+from pipelines.exhaust.gum import difference_uncertainty as difference_uncertainty
+from pipelines.exhaust.gum import limit_to_standard as limit_to_standard
+from pipelines.exhaust.gum import monte_carlo as monte_carlo
+from pipelines.exhaust.gum import propagate as propagate
+from pipelines.exhaust.gum import sensitivity_coefficients as sensitivity_coefficients
+from pipelines.exhaust.gum import weighted_sum_uncertainty as weighted_sum_uncertainty
+from pipelines.exhaust.significance import HEADLINE_METRICS as HEADLINE_METRICS
+from pipelines.exhaust.significance import insignificant_changes as insignificant_changes
+from pipelines.exhaust.significance import significance_sentence as significance_sentence
 
 # --- fuel flows and SR ------------------------------------------------------------------------
 
@@ -476,28 +266,6 @@ def emissions_uncertainty_columns(
     return out
 
 
-def sensitivity_coefficients(
-    f: Callable[[Mapping[str, float]], Mapping[str, float]],
-    x: Mapping[str, float],
-    u: Mapping[str, float],
-    outputs: list[str],
-    *,
-    rel_step: float = 1e-3,
-) -> dict[str, dict[str, float]]:
-    """c_i = d y_k / d x_i of a vector-valued ``f`` for every input and output, by the central
-    difference of :func:`propagate` (step rel_step u_i; 0 for an input with u_i = 0)."""
-    coeff: dict[str, dict[str, float]] = {}
-    for name, ui in u.items():
-        if not ui > 0.0:
-            coeff[name] = dict.fromkeys(outputs, 0.0)
-            continue
-        h = rel_step * ui
-        hi = f({**x, name: x[name] + h})
-        lo = f({**x, name: x[name] - h})
-        coeff[name] = {k: (float(hi[k]) - float(lo[k])) / (2.0 * h) for k in outputs}
-    return coeff
-
-
 def cycle_weighted_uncertainty(
     emissions: pl.DataFrame,
     operating_points: pl.DataFrame,
@@ -547,34 +315,6 @@ def cycle_weighted_uncertainty(
         pl.DataFrame(rows)
         if rows
         else pl.DataFrame(schema={"campaign": pl.String, "fuel": pl.String})
-    )
-
-
-def weighted_sum_uncertainty(
-    weights: npt.ArrayLike, u_random: npt.ArrayLike, u_systematic: npt.ArrayLike
-) -> float:
-    """Standard uncertainty of y = sum w_i y_i (a cycle weighting, g/kWh or g/km) from its terms'
-    random parts (independent, GUM Eq. (10)) and systematic parts (fully correlated between the
-    terms, GUM Eq. (13) with r = 1): u^2 = sum (w_i u_A,i)^2 + (sum |w_i| u_B,i)^2."""
-    w = np.asarray(weights, dtype=np.float64)
-    ua = np.asarray(u_random, dtype=np.float64)
-    ub = np.asarray(u_systematic, dtype=np.float64)
-    return float(math.sqrt(float(np.sum((w * ua) ** 2)) + float(np.sum(np.abs(w) * ub)) ** 2))
-
-
-def difference_uncertainty(
-    u_random_a: npt.ArrayLike,
-    u_random_b: npt.ArrayLike,
-    difference: npt.ArrayLike,
-    relative_systematic: npt.ArrayLike = 0.0,
-) -> np.ndarray:
-    """u(y_a - y_b) of two measurements on the same instruments: their random parts
-    independent, a systematic part common to both (relative u_B,rel, r = 1) acting on the
-    difference only (module docstring)."""
-    return np.sqrt(
-        np.asarray(u_random_a, dtype=np.float64) ** 2
-        + np.asarray(u_random_b, dtype=np.float64) ** 2
-        + (np.asarray(difference, dtype=np.float64) * np.asarray(relative_systematic)) ** 2
     )
 
 
@@ -645,62 +385,3 @@ def measurement_uncertainty_rows(
 
     em_u = emissions_uncertainty_columns(analyse, window, inputs, u_random, u_systematic, spec)
     return em_u, sr_u
-
-
-# --- fuel comparisons -------------------------------------------------------------------------
-
-HEADLINE_METRICS = (
-    "nox_g_per_kwh",
-    "co_g_per_kwh",
-    "co2_g_per_kwh",
-    "imep_net_bar",
-    "ca50_deg",
-    "total_hr_j",
-)
-"""The metrics whose fuel comparisons the significance check judges."""
-
-
-def insignificant_changes(
-    change_vs_df100: pl.DataFrame, metrics: tuple[str, ...] = HEADLINE_METRICS
-) -> pl.DataFrame:
-    """The rows of ``sql/change_vs_df100.sql`` (a blend against DF100 at one OP) whose change of
-    a headline metric lies inside its expanded uncertainty (``change_significant`` false:
-    |change| <= 2 u_change_abs). DF100's own rows, and metrics without uncertainty, are not
-    comparisons; an empty or uncertainty-less table gives no rows."""
-    needed = {"metric", "fuel", "change_significant"}
-    if change_vs_df100.height == 0 or not needed <= set(change_vs_df100.columns):
-        return change_vs_df100.clear() if change_vs_df100.width else pl.DataFrame()
-    return change_vs_df100.filter(
-        pl.col("metric").is_in(list(metrics))
-        & (pl.col("fuel") != "DF100")
-        & (pl.col("change_significant") == False)  # noqa: E712 (NULL: no uncertainty, not judged)
-    )
-
-
-def significance_sentence(change_vs_df100: pl.DataFrame) -> str | None:
-    """One sentence for the report on the headline changes of ``change_vs_df100`` inside their
-    expanded uncertainty (:func:`insignificant_changes`); None when the table carries no
-    uncertainty (a warehouse written before it)."""
-    if "change_significant" not in change_vs_df100.columns:
-        return None
-    judged = change_vs_df100.filter(
-        pl.col("metric").is_in(list(HEADLINE_METRICS))
-        & (pl.col("fuel") != "DF100")
-        & pl.col("change_significant").is_not_null()
-    )
-    if judged.height == 0:
-        return None
-    inside = insignificant_changes(judged)
-    head = (
-        f"Of {judged.height} changes versus DF100 of {', '.join(HEADLINE_METRICS)}, "
-        f"{inside.height} lie inside their expanded uncertainty (|change| <= 2u, k = 2; the "
-        "random parts of both measurements, the set-up's systematic part cancelling)"
-    )
-    if inside.height == 0:
-        return head + "."
-    listed = "; ".join(
-        f"{r['op']} {r['fuel']} {r['metric']} {r['change_abs']:+.3g} (u {r['u_change_abs']:.2g})"
-        for r in inside.head(20).iter_rows(named=True)
-    )
-    more = f"; and {inside.height - 20} more" if inside.height > 20 else ""
-    return f"{head}: {listed}{more}."
