@@ -69,7 +69,7 @@ from pipelines.combustion.uncertainty import (
     mean_cycle_uncertainty_columns,
     tdc_standard_uncertainty_deg,
 )
-from pipelines.exhaust.uncertainty import uncertainty_spec
+from pipelines.exhaust.accuracy import uncertainty_spec
 from pipelines.report.figures_measurement import measurement_thumbnail_svg
 from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 

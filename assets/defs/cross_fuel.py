@@ -29,11 +29,8 @@ from pipelines.exhaust import cycle_weighted_emissions as weight_by_cycle_share
 from pipelines.exhaust.cycle_results import cycle_results_by_fuel
 from pipelines.exhaust.cycle_weighting import WEIGHTINGS
 from pipelines.exhaust.fuels import fuel_properties_table
-from pipelines.exhaust.uncertainty import (
-    HEADLINE_METRICS,
-    cycle_weighted_uncertainty,
-    insignificant_changes,
-)
+from pipelines.exhaust.significance import HEADLINE_METRICS, insignificant_changes
+from pipelines.exhaust.uncertainty import cycle_weighted_uncertainty
 from pipelines.ordering import op_order
 from pipelines.report import document as report
 from pipelines.report.figure_cache import FigureSpec

@@ -19,13 +19,14 @@ from assets.storage.files import partition_path, write_partition
 from assets.storage.landing import load_measurement
 from pipelines.bench.readers import read_emissions_log, read_fuel_scales_log
 from pipelines.errors import BenchDataError
+from pipelines.exhaust.accuracy import uncertainty_spec
 from pipelines.exhaust.emissions import (
     check_carbon_balance,
     check_lambda_agreement,
     fired_measurement_rows,
 )
 from pipelines.exhaust.fuel_flow import SR_TOLERANCE_PCT, check_sr_within_tolerance
-from pipelines.exhaust.uncertainty import measurement_uncertainty_rows, uncertainty_spec
+from pipelines.exhaust.uncertainty import measurement_uncertainty_rows
 
 
 class EmissionsSettings(dg.Config):

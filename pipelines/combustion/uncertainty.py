@@ -15,7 +15,7 @@ quadrature (GUM Eq. (10), the three inputs independent).
 - Pegging: an offset c added to the whole trace (IMEP is blind to it, the closed integral of
   c dV being zero; heat release and burn angles are not).
 
-Defaults (``[uncertainty]`` of campaign.toml, :class:`pipelines.exhaust.uncertainty.
+Defaults (``[uncertainty]`` of campaign.toml, :class:`pipelines.exhaust.accuracy.
 UncertaintySpec`): TDC 0.1 deg when ``index_to_tdc_deg`` is stated (a measured TDC: the
 resolution asked of TDC determination, e.g. AVL's "0.1 deg CA" for indicating, assumed here),
 0.2 deg when TDC comes from the motored peak plus a loss angle (assumed: about a third of a

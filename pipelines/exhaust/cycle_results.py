@@ -33,7 +33,7 @@ correlated across the OPs of a campaign (GUM Eq. (13), r = 1):
 
     u^2(y) = sum_j (w_j u_A,j)^2 + (sum_j w_j u_B,j)^2
 
-(:func:`pipelines.exhaust.uncertainty.weighted_sum_uncertainty` for the covered part, whose
+(:func:`pipelines.exhaust.gum.weighted_sum_uncertainty` for the covered part, whose
 weights are all positive). A rate without a random part stated is taken as all systematic (the
 larger of the two readings for positive weights). The total's ``u_<q>_g_per_km`` carries the
 same measurement uncertainty through the Willans line too: the line's prediction is linear in
@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from pipelines.exhaust.uncertainty import weighted_sum_uncertainty
+from pipelines.exhaust.gum import weighted_sum_uncertainty
 
 DIESEL_DENSITY_KG_PER_L = 0.835
 """Diesel at 15 °C: the middle of the 833-837 kg/m3 of the B7 diesel reference fuel of GTR 15

@@ -10,7 +10,7 @@ from signals import write_campaign
 
 from pipelines.bench import contract as bc
 from pipelines.errors import BenchDataError
-from pipelines.exhaust.uncertainty import uncertainty_spec
+from pipelines.exhaust.accuracy import uncertainty_spec
 
 
 def _with_table(tmp_path: Path, table: str) -> Path:

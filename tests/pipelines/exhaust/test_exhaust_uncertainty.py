@@ -15,6 +15,7 @@ import polars as pl
 import pytest
 
 from pipelines.errors import BenchDataError
+from pipelines.exhaust.accuracy import Accuracy, UncertaintySpec, uncertainty_spec
 from pipelines.exhaust.emissions import measurement_emissions
 from pipelines.exhaust.fuel_flow import (
     fuel_flows_from_log,
@@ -22,20 +23,19 @@ from pipelines.exhaust.fuel_flow import (
     substitution_ratio_pct,
 )
 from pipelines.exhaust.fuels import DIESEL, fuel_properties
-from pipelines.exhaust.uncertainty import (
-    Accuracy,
-    UncertaintySpec,
+from pipelines.exhaust.gum import (
     difference_uncertainty,
-    flow_uncertainty,
-    insignificant_changes,
     limit_to_standard,
-    measurement_uncertainty_rows,
     monte_carlo,
     propagate,
+    weighted_sum_uncertainty,
+)
+from pipelines.exhaust.significance import insignificant_changes
+from pipelines.exhaust.uncertainty import (
+    flow_uncertainty,
+    measurement_uncertainty_rows,
     readout_step,
     sr_sensitivities,
-    uncertainty_spec,
-    weighted_sum_uncertainty,
 )
 
 LHV_D, LHV_G = 42.91e6, 46.0e6
@@ -237,7 +237,7 @@ def test_insignificant_changes_pass_when_there_is_nothing_to_compare() -> None:
 
 
 def test_significance_sentence_by_hand() -> None:
-    from pipelines.exhaust.uncertainty import significance_sentence
+    from pipelines.exhaust.significance import significance_sentence
 
     change = pl.DataFrame(
         {
