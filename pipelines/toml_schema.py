@@ -76,7 +76,6 @@ def text() -> BeforeValidator:
 
 Number = Annotated[float, number()]
 Positive = Annotated[float, number(positive=True)]
-OptionalNumber = Annotated[float | None, number()]
 Integer = Annotated[int, integer()]
 Text = Annotated[str, text()]
 OptionalText = Annotated[str | None, text()]

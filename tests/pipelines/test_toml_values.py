@@ -60,8 +60,14 @@ def test_both_callers_name_the_file(tmp_path) -> None:
 
     with pytest.raises(ConfigError, match=r"v\.toml: \[engine\.x\]"):
         _number({"x": -1}, "engine", "x", tmp_path / "v.toml")
-    from pipelines.bench.contract import _number as contract_number
+    from signals import write_campaign
 
+    from pipelines.bench.contract import read_campaign
+
+    cdir = write_campaign(tmp_path / "landing" / "c1")
+    path = cdir / "campaign.toml"
+    path.write_text(path.read_text().replace("bore_mm = 79.5", 'bore_mm = "a"'))
     with pytest.raises(BenchDataError) as err:
-        contract_number(tmp_path / "campaign.toml", {"x": "a"}, "x", "[engine]")
+        read_campaign(cdir)
     assert err.value.rule == "wrong-type" and err.value.path.endswith("campaign.toml")
+    assert err.value.detail == "[engine].bore_mm must be a number, got 'a'"

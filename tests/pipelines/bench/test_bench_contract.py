@@ -84,6 +84,30 @@ def test_campaign_refusals(tmp_path: Path, old: str, new: str, rule: str) -> Non
     assert err.value.path.endswith("campaign.toml")
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "detail"),
+    [
+        ("bore_mm = 79.5", "bore_mm = -79.5", "[engine].bore_mm must be positive, got -79.5"),
+        ("cylinders = 4\n", "", "[engine] lacks ['cylinders']; they are required"),
+        ("pulses_per_rev = 360", "pulses_per_rev = true", "[encoder].pulses_per_rev must be an "
+         "integer, got True"),
+        ("propane = 0.4", "propane = 1.4", "[fuels.DF80].gas_composition.propane must be in "
+         "[0.0, 1.0], got 1.4"),
+        ('unit = "bar"', "unit = 3", "[pressure_sensor].unit 3 must be 'bar' or 'V'"),
+        ("[pressure_sensor]", "[pressure_sensors]", "campaign.toml lacks ['pressure_sensor']; they "
+         "are required"),
+    ],
+)  # fmt: skip
+def test_refusals_name_the_key_and_the_rule(
+    tmp_path: Path, old: str, new: str, detail: str
+) -> None:
+    cdir = _campaign(tmp_path)
+    _edit(cdir / "campaign.toml", old, new)
+    with pytest.raises(BenchDataError) as err:
+        bc.read_campaign(cdir)
+    assert err.value.detail == detail
+
+
 def test_documentation_keys_are_accepted(tmp_path: Path) -> None:
     cdir = _campaign(tmp_path)
     _edit(cdir / "campaign.toml", "cylinders = 4\n", 'cylinders = 4\nnotes = "bench 2"\n')

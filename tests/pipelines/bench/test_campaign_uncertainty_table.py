@@ -29,6 +29,8 @@ def test_table_accepted_and_read(tmp_path: Path) -> None:
     campaign = bc.read_campaign(cdir)
     spec = uncertainty_spec(campaign.raw)
     assert spec.tdc_deg == 0.05 and spec.analyzer["co_ppm"].pct_of_reading == 1.0
+    assert campaign.uncertainty == spec  # read once with the campaign: the same table
+    assert spec.analyzer["nox_ppm"].pct_of_reading == 2.0  # channels not stated keep the default
 
 
 @pytest.mark.parametrize(
