@@ -17,7 +17,7 @@ the file (:class:`pipelines.errors.BenchDataError` with the rule).
 from __future__ import annotations
 
 from collections.abc import Callable, Collection, Mapping
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, LiteralString, cast
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 from pydantic_core import ArgsKwargs, PydanticCustomError
@@ -35,7 +35,7 @@ TABLE = "{@table}"
 def rule_error(rule: str, detail: str) -> PydanticCustomError:
     """A broken rule as pydantic's error: its type is the rule id, its message the detail (with
     :data:`KEY` / :data:`TABLE` placeholders)."""
-    return PydanticCustomError(rule, detail)
+    return PydanticCustomError(cast(LiteralString, rule), cast(LiteralString, detail))
 
 
 def _as_rule(check: Callable[[Any], Any]) -> Callable[[Any], Any]:

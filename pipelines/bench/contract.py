@@ -21,7 +21,7 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pydantic import ValidationError
 
@@ -232,7 +232,10 @@ def _load_toml(path: Path, landing_dir: Path) -> dict[str, Any]:
         raise fail(path, "invalid-toml", f"does not parse as TOML: {exc}") from exc
 
 
-def _schema(path: Path, model: type[toml_schema.TomlTable], doc: dict[str, Any], **context: Any):
+_Table = TypeVar("_Table", bound=toml_schema.TomlTable)
+
+
+def _schema(path: Path, model: type[_Table], doc: dict[str, Any], **context: Any) -> _Table:
     """``doc`` validated by its schema (:mod:`pipelines.bench.campaign_schema`); the first broken
     rule raised as the contract's error for ``path``, naming the key."""
     try:
@@ -257,7 +260,7 @@ def read_campaign(campaign_dir: Path) -> Campaign:
     check_inside(campaign_dir, landing)
     path = campaign_dir / "campaign.toml"
     doc = _load_toml(path, landing)
-    toml: CampaignToml = _schema(path, CampaignToml, doc)
+    toml = _schema(path, CampaignToml, doc)
     eng = toml.engine
     layout = parse_cylinder_layout(
         path,
@@ -345,7 +348,7 @@ def read_measurement(
     check_unique_name(measurement_dir, "measurement")
     path = measurement_dir / "measurement.toml"
     doc = _load_toml(path, landing)
-    toml: MeasurementToml = _schema(
+    toml = _schema(
         path,
         MeasurementToml,
         doc,

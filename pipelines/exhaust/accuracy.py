@@ -80,7 +80,9 @@ class Accuracy:
     @model_validator(mode="before")
     @classmethod
     def _table(cls, data: Any) -> Any:
-        fields = dict.fromkeys(("pct_of_reading", "pct_of_full_scale", "full_scale"), False)
+        fields: dict[str, bool] = dict.fromkeys(
+            ("pct_of_reading", "pct_of_full_scale", "full_scale"), False
+        )
         return table_keys(data, fields, not_a_table=_NOT_A_TABLE, unknown_keys=_UNKNOWN_KEYS)
 
     def standard(self, value: float) -> float:
