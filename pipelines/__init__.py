@@ -13,5 +13,6 @@ unit wherever it is not SI (``speed_rpm``, ``pressure_bar``, ``crank_deg``). A p
 - ``errors``: the errors of the readers and validators;
 - ``ordering``: the one natural ordering of operating points and fuels;
 - ``toml_values``: typed reading of TOML tables;
+- ``toml_schema``: the pydantic base of the TOML schemas, whose errors name the file, the key and the rule;
 - ``units``: unit conversions and physical constants used by more than one stage.
 """

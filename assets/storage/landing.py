@@ -18,11 +18,11 @@ from upath import UPath
 
 from assets.storage.compaction import refresh_compacted
 from assets.storage.files import PARQUET_FILE, partition_folder, write_bytes_atomic
+from pipelines.bench.campaign_schema import name_problem
 from pipelines.bench.contract import (
     PRESSURE_FILE_NAMES,
     Campaign,
     Measurement,
-    name_problem,
     read_campaign,
     read_measurement,
 )

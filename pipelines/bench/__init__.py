@@ -2,6 +2,7 @@
 (docs/method.md §5; the file contract is docs/bench_data.md).
 
 - ``contract``: ``campaign.toml`` and ``measurement.toml``, the landing-folder layout;
+- ``campaign_schema``: the declarative schema of ``campaign.toml`` and ``measurement.toml``;
 - ``rules``: every rule a bench file can break, and :func:`~pipelines.bench.rules.fail`;
 - ``config``: the settings of the crank-angle conversion (``CrankAngleConfig``);
 - ``readers``: strict readers of every file form (pressure captures, logs);

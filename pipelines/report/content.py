@@ -225,7 +225,7 @@ def _emission_blocks(
                     change_vs_df100, "Change versus DF100", "No metric to compare with DF100."
                 )
             )
-        from pipelines.exhaust.uncertainty import significance_sentence
+        from pipelines.exhaust.significance import significance_sentence
 
         sentence = significance_sentence(change_vs_df100)
         if sentence:

@@ -379,9 +379,10 @@ def test_cases_are_distinct_and_rules_are_listed() -> None:
 
 def test_operations_doc_lists_every_rule() -> None:
     doc = (Path(__file__).resolve().parents[2] / "docs" / "operations.md").read_text()
+    section = doc.split("### Rule ids", 1)[1].split("\n## ", 1)[0]  # to the next top section
     rows = {
         tuple(cell.strip().strip("`") for cell in line.strip("|").split("|")[:2])
-        for line in doc.splitlines()
+        for line in section.splitlines()
         if line.startswith("| `")
     }
     expected = {(r.id, "readers") for r in RULES} | {(i, "emissions") for i, _ in EMISSIONS_RULES}

@@ -99,7 +99,7 @@ def test_names_are_limited_so_every_derived_path_fits(tmp_path: Path) -> None:
     ``measurement=<name>`` with "file name too long") is refused with name-too-long, as a
     measurement folder, a campaign folder, an op and a fuel name."""
     from assets.storage.landing import landing_keys, measurement_dir, safe_name
-    from pipelines.bench.contract import MAX_NAME_CHARS
+    from pipelines.bench.campaign_schema import MAX_NAME_CHARS
 
     landing = tmp_path / "landing"
     cdir = write_campaign(landing / "c1")
