@@ -130,13 +130,15 @@ def record_per_measurement(
     results: Sequence[MeasurementResult],
     skipped: Mapping[str, str] | None = None,
     severity: dg.AssetCheckSeverity = dg.AssetCheckSeverity.ERROR,
+    spec: dg.AssetCheckSpec | None = None,
 ) -> dict[str, Any]:
     """Record each measurement's own evaluation of the running check (one Dagster
     ``AssetCheckEvaluation`` per partition, its numbers as metadata; the ``skipped`` ones, which
     the check does not apply to, passed with ``skipped`` saying why) and return the metadata the
     run's verdict carries for them: ``per_measurement`` (the judged ones), and in a
     single-partition run (whose verdict Dagster files under that partition itself, so no second
-    evaluation is logged) the measurement's numbers too."""
+    evaluation is logged) the measurement's numbers too. ``spec``: the running check's (by
+    default the context's one check spec; a step that evaluates several names it)."""
     metadata: dict[str, Any] = {"per_measurement": per_key((k, p) for k, p, _ in results)}
     everything = [*results, *((k, True, {"skipped": why}) for k, why in (skipped or {}).items())]
     if context.has_partition_key:
@@ -144,7 +146,8 @@ def record_per_measurement(
             if key == context.partition_key:
                 metadata.update({k: _metadata_value(v) for k, v in numbers.items()})
         return metadata
-    (spec,) = context.check_specs
+    if spec is None:
+        (spec,) = context.check_specs
     targets = _target_materializations(
         context.instance, spec.asset_key, [k for k, _, _ in everything]
     )
@@ -199,6 +202,7 @@ def nothing_to_check(
     reason: str,
     context: dg.AssetCheckExecutionContext | None = None,
     skipped: Mapping[str, str] | None = None,
+    spec: dg.AssetCheckSpec | None = None,
     **counts: int,
 ) -> dg.AssetCheckResult:
     """The result of a check whose run holds nothing it applies to (a run without a motored
@@ -208,5 +212,5 @@ def nothing_to_check(
     their own reason, as :func:`record_per_measurement` does."""
     metadata: dict[str, Any] = {"per_measurement": dg.MetadataValue.json({})}
     if context is not None and skipped:
-        metadata.update(record_per_measurement(context, [], skipped))
+        metadata.update(record_per_measurement(context, [], skipped, spec=spec))
     return dg.AssetCheckResult(passed=True, metadata={**metadata, "skipped": reason, **counts})

@@ -5,7 +5,9 @@
 - Asset partitioned by measurement (key ``<campaign>/<measurement>``): hive-style folders,
   ``<warehouse>/<asset>/campaign=<campaign>/measurement=<measurement>/data.parquet``.
 - The files, their layout and the atomic write are the storage layer's
-  (:mod:`assets.storage.files`); this class only adapts them to Dagster's IO-manager interface.
+  (:mod:`assets.storage.files`: :func:`~assets.storage.files.store_table` and
+  :func:`~assets.storage.files.load_table`, the same verbs the per-measurement steps use); this
+  class only adapts them to Dagster's IO-manager interface.
 - A run that covers a range of partitions (``BackfillPolicy.single_run``) returns a dict
   ``{partition_key: frame}``; each partition is written to its own file.
 - After a write the DuckDB view file is refreshed if this artefact has no view yet (views glob the
@@ -23,10 +25,10 @@ from upath import UPath
 from assets.storage import views as warehouse_views
 from assets.storage.files import (
     PARQUET_FILE,
+    load_table,
     partition_folder,
-    read_parquet,
+    store_table,
     to_arrow,
-    write_parquet_atomic,
 )
 
 
@@ -69,10 +71,13 @@ class ParquetWarehouseIOManager(dg.UPathIOManager):
 
     # -- serialisation --------------------------------------------------------------------------
     def dump_to_path(self, context: dg.OutputContext, obj: Any, path: UPath) -> None:
-        write_parquet_atomic(to_arrow(obj), path)
+        store_table(path, obj)
 
     def load_from_path(self, context: dg.InputContext, path: UPath) -> pl.DataFrame:
-        return read_parquet(path)
+        frame = load_table(path)
+        if frame is None:
+            raise FileNotFoundError(path)
+        return frame
 
     def handle_output(self, context: dg.OutputContext, obj: Any) -> None:
         if obj is None:
@@ -87,9 +92,7 @@ class ParquetWarehouseIOManager(dg.UPathIOManager):
             paths = self._get_paths_for_partitions(context)
             rows = 0
             for key, frame in obj.items():
-                table = to_arrow(frame)
-                write_parquet_atomic(table, paths[key])
-                rows += table.num_rows
+                rows += store_table(paths[key], frame)
             context.add_output_metadata(
                 {
                     "partitions_written": len(obj),

@@ -42,10 +42,11 @@ warnings.filterwarnings("ignore")
 import dagster as dg
 if sys.argv[1] == "verdict-only":
     import assets.checks as checks
-    import assets.defs.bench, assets.defs.combustion, assets.defs.exhaust
-    def verdict_only(context, results, skipped=None, severity=None):
+    import assets.defs.bench, assets.defs.combustion, assets.defs.exhaust, assets.per_measurement
+    def verdict_only(context, results, skipped=None, severity=None, spec=None):
         return {"per_measurement": checks.per_key((k, p) for k, p, _ in results)}
-    for module in (assets.defs.bench, assets.defs.combustion, assets.defs.exhaust, checks):
+    for module in (assets.per_measurement, assets.defs.bench, assets.defs.combustion,
+                   assets.defs.exhaust, checks):
         if hasattr(module, "record_per_measurement"):
             module.record_per_measurement = verdict_only
         if hasattr(module, "other_modes"):

@@ -6,26 +6,27 @@
 A run may cover one measurement or a range of them (``BackfillPolicy.single_run``); each
 measurement is streamed through on its own, and one that breaks the bench data contract is set
 aside with its reason (``rejected_measurements``) while the others carry on. A run of a single
-measurement fails with the reader's message instead.
+measurement fails with the reader's message instead (:mod:`assets.per_measurement`).
 """
 
-import functools
-import traceback
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from pathlib import Path
 
 import dagster as dg
 import numpy as np
 import polars as pl
-import pyarrow as pa
-import pyarrow.parquet as pq
 
-from assets.checks import nothing_to_check, record_per_measurement
-from assets.io_manager import arrow_table_schema
-from assets.partitions import measurement_partitions
+from assets.per_measurement import (
+    CheckRun,
+    Step,
+    Work,
+    check,
+    identity,
+    measurement_of,
+    per_measurement_asset,
+    with_identity,
+)
 from assets.resources import CyclebenchSettings
-from assets.storage.compaction import COMPACTED, refresh_compacted
 from assets.storage.files import (
     partition_path,
     read_artefact,
@@ -33,13 +34,8 @@ from assets.storage.files import (
     read_partition,
     write_partition,
 )
-from assets.storage.landing import (
-    clear_rejection,
-    load_measurement,
-    purge_measurement,
-    read_rejection,
-    record_rejection,
-)
+from assets.storage.handover import HAND_OVER
+from assets.storage.landing import clear_rejection, load_campaign
 from assets.storage.processed import record_processed_folder
 from pipelines.bench import (
     OP_CELL_MARGIN,
@@ -56,9 +52,7 @@ from pipelines.bench.contract import (
     Campaign,
     Measurement,
     check_operating_point,
-    fail,
     operating_points_of_vehicle,
-    read_campaign,
 )
 from pipelines.bench.readers import (
     DEFAULT_MAX_BYTES,
@@ -67,9 +61,6 @@ from pipelines.bench.readers import (
     read_pressure_capture,
 )
 from pipelines.errors import BenchDataError
-
-GROUP = "bench"
-SINGLE_RUN = dg.BackfillPolicy.single_run()
 
 
 class CaptureConfig(dg.Config):
@@ -93,214 +84,72 @@ class CaptureConfig(dg.Config):
         )
 
 
-def identity(measurement: Measurement) -> dict[str, object]:
-    """The columns every per-measurement artefact starts with."""
-    return {
-        "campaign": measurement.campaign,
-        "measurement": measurement.name,
-        "op": measurement.op,
-        "fuel": measurement.fuel if measurement.mode == "fired" else None,
-        "mode": measurement.mode,
-    }
-
-
-@functools.lru_cache(maxsize=8)
-def _zero_indices(n_rows: int) -> pa.Array:
-    """One all-zero index array per table length, shared by that table's constant columns."""
-    return pa.array(np.zeros(n_rows, dtype=np.int32))
-
-
-def constant_column(value: object, n_rows: int) -> pa.Array:
-    """A column holding one value on every row, as a one-entry dictionary: no per-row copy in
-    memory, one dictionary page in Parquet (readers see a plain string or number column)."""
-    if value is None:  # a string label that is unset (the fuel of a motored measurement)
-        return pa.DictionaryArray.from_arrays(
-            pa.nulls(n_rows, pa.int32()), pa.array([], pa.string())
-        )
-    kind = pa.string() if isinstance(value, str) else None
-    return pa.DictionaryArray.from_arrays(_zero_indices(n_rows), pa.array([value], type=kind))
-
-
-def with_identity(
-    frame: pl.DataFrame, measurement: Measurement, constants: dict[str, object] | None = None
-) -> pa.Table:
-    """``frame`` led by the measurement's identity columns (and any per-measurement constants)."""
-    columns = {**identity(measurement), **(constants or {})}
-    table = frame.to_arrow()
-    lead = [constant_column(v, table.num_rows) for v in columns.values()]
-    return pa.Table.from_arrays([*lead, *table.columns], names=[*columns, *table.column_names])
-
-
-def internal_error(
-    settings: CyclebenchSettings, key: str, stage: str, exc: Exception
-) -> BenchDataError:
-    """An exception no rule foresaw, as the rejection ``internal-error`` of that measurement:
-    the file is the one the exception names when it is in the measurement's folder (an
-    ``OSError``), else the measurement folder; the reason holds the exception's type and text
-    (the traceback goes to the run's log). The original exception is kept as the cause."""
-    folder = settings.landing_path / key
-    path: Path = folder
-    named = getattr(exc, "filename", None)
-    if isinstance(named, str | Path) and Path(named).is_relative_to(folder):
-        path = Path(named)
-    text = str(exc)
-    if len(text) > 2000:  # a numba typing error runs to pages; the log keeps all of it
-        text = text[:2000] + " [...]"
-    err = fail(
-        path,
-        "internal-error",
-        f"{type(exc).__name__}: {text} (at {stage}; no rule of the bench data contract foresaw "
-        "this: report it with this message, the run's log holds the traceback)",
-    )
-    err.__cause__ = exc
-    return err
-
-
-def for_each_measurement(
-    context: dg.AssetExecutionContext,
-    settings: CyclebenchSettings,
-    stage: str,
-    work: Callable[[str], dict[str, float] | None],
-) -> dg.MaterializeResult:
-    """Run ``work(key)`` for every partition of this run, setting aside each measurement whose
-    work fails: with its rule when it breaks the contract (``BenchDataError``), as
-    ``internal-error`` with the exception text for any other exception; the others carry on."""
-    keys = list(context.partition_keys)
-    done, set_aside, skipped = [], [], []
-    own: dict[str, dict[str, object]] = {}  # each measurement's own metadata, for its partition
-
-    def attempt(key: str) -> tuple[dict[str, float] | None, BenchDataError | None]:
-        try:
-            return work(key), None
-        except BenchDataError as err:
-            return None, err
-        except Exception as exc:  # one measurement's failure, whatever it is, is its own
-            context.log.error(
-                f"{stage}: unexpected error for {key}:\n" + "".join(traceback.format_exception(exc))
-            )
-            return None, internal_error(settings, key, stage, exc)
-
-    # Measurements are independent: overlap them on the machine's cores (the readers, numba
-    # kernels and Parquet codecs release the GIL for most of their time).
-    workers = max(1, min(settings.measurement_workers, len(keys)))
-    try:
-        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix=stage) as pool:
-            outcomes = pool.map(attempt, keys)
-            for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
-                if err is None:
-                    (skipped if outcome is None else done).append(key)
-                    own[key] = (
-                        dict(outcome)
-                        if outcome is not None
-                        else {"set_aside": set_aside_earlier(settings.warehouse, key)}
-                    )
-                    if len(keys) > 1 and (i % 5 == 0 or i == len(keys)):
-                        context.log.info(f"{stage}: {i}/{len(keys)} measurements")
-                    continue
-                record_rejection(settings.warehouse, key, stage, err)
-                purged = purge_measurement(settings.warehouse, key)
-                context.log.error(
-                    f"{stage}: set aside {key}: {err}"
-                    + (f" (its partitions of {purged} removed)" if purged else "")
-                )
-                if len(keys) == 1:
-                    raise dg.Failure(
-                        description=f"{key} set aside at {stage}: {err}",
-                        metadata={"rule": err.rule, "file": err.path},
-                    ) from (err.__cause__ if err.rule == "internal-error" else err)
-                set_aside.append(key)
-                own[key] = {"set_aside": f"at {stage}: {err}", "rule": err.rule}
-    finally:
-        # the views read compacted copies of the summary artefacts: bring those this step wrote
-        # up to date for the campaigns touched, also when a single-measurement run fails (a
-        # purge refreshes its own campaign)
-        written = {key.path[-1] for key in context.selected_asset_keys}.intersection(COMPACTED)
-        if written:
-            refresh_compacted(
-                settings.warehouse,
-                campaigns={k.partition("/")[0] for k in keys},
-                artefacts=sorted(written),
-            )
-    add_partition_metadata(context, settings, own)
-    if len(keys) == 1 and skipped:
-        raise dg.Failure(
-            description=f"{keys[0]}: its upstream artefact is missing (set aside "
-            "earlier; see rejected_measurements)"
-        )
-    return dg.MaterializeResult(
-        metadata={
-            "measurements": len(done),
-            "set_aside": dg.MetadataValue.json(set_aside),
-            "skipped_upstream_missing": dg.MetadataValue.json(skipped),
-        }
-    )
-
-
-def set_aside_earlier(warehouse: str, key: str) -> str:
-    """Why a measurement has no upstream partition: its set-aside record, if any."""
-    record = read_rejection(warehouse, key)
-    if record is None:
-        return "upstream artefact missing"
-    return f"earlier, at {record['stage']}: {record['rule']} ({record['file']})"
-
-
-def partition_file_metadata(warehouse: str, asset: str, key: str) -> dict[str, object]:
-    """``dagster/row_count`` and ``dagster/column_schema`` of one written partition, from its
-    Parquet footer ({} when the measurement wrote none, e.g. a fired one in ``motored_tdc``)."""
-    path = partition_path(warehouse, asset, key)
-    try:
-        with path.open("rb") as f:
-            meta = pq.ParquetFile(f).metadata
-    except FileNotFoundError:
-        return {}
-    return {
-        "dagster/row_count": meta.num_rows,
-        "dagster/column_schema": arrow_table_schema(meta.schema.to_arrow_schema()),
-    }
-
-
-def add_partition_metadata(
-    context: dg.AssetExecutionContext,
-    settings: CyclebenchSettings,
-    own: dict[str, dict[str, object]],
-) -> None:
-    """Each measurement's own figures on its own partition page, per asset of the step, beside
-    the run-wide counts: what ``work`` returned (IMEP, CA50, NOx, SR, valid cycles, ...), the
-    rule of a set-aside one, and the written partition's row count and column schema."""
-    add = _partition_metadata_adder(context)
-    for key, values in own.items():
-        for asset_key in context.selected_asset_keys:
-            files = partition_file_metadata(settings.warehouse, asset_key.path[-1], key)
-            add({k: v for k, v in {**values, **files}.items() if _shown(v)}, asset_key, key)
-
-
-def _partition_metadata_adder(
-    context: dg.AssetExecutionContext,
-) -> Callable[[dict[str, object], dg.AssetKey, str], None]:
-    """``context.add_asset_metadata(metadata, asset_key, partition_key)``, the same call without
-    its per-call check that the partition is in the run (which reads every dynamic partition from
-    the instance again: about 10 ms a call, 300 calls for the demo's bench run; the keys here
-    are the run's own). Falls back to the public call where Dagster's internals differ."""
-    step = getattr(context.op_execution_context, "_step_execution_context", None)
-    if step is None or not hasattr(step, "_metadata_accumulator"):
-        return lambda meta, asset_key, key: context.add_asset_metadata(
-            meta, asset_key=asset_key, partition_key=key
-        )
-
-    def add(meta: dict[str, object], asset_key: dg.AssetKey, key: str) -> None:
-        step._metadata_accumulator = step._metadata_accumulator.with_additional_asset_metadata(
-            asset_key=asset_key, partition_key=key, metadata=meta
-        )
-
-    return add
-
-
-def _shown(value: object) -> bool:
-    """Not a NaN (a motored recording has no CA50): Dagster shows no empty figure."""
-    return not (isinstance(value, float) and not np.isfinite(value))
-
-
 # ------------------------------------------------------------------------------ raw_captures
+
+
+class CaptureCache:
+    """The captures ``raw_captures`` read in this run, for ``cylinder_metrics``, which needs every
+    cylinder's channel (``raw_captures`` stores the indicated one, as float32) and would read the
+    pressure file again. An entry is served while the pressure file and its folder are the ones
+    read (inode, size, mtime); its arrays are read-only. Bounded by bytes: once full, later
+    captures are not kept (a run reads them in the same order twice, so keeping the first ones
+    serves those; evicting the oldest would serve none). ``raw_captures`` empties it when it
+    starts a run, and ``cylinder_metrics`` takes each capture out as it uses it."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self._bytes = 0
+        self._entries: dict[tuple, TimeDomainCapture | CrankAngleCapture] = {}
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(measurement: Measurement, max_bytes: int) -> tuple | None:
+        try:
+            f, d = measurement.pressure_file.stat(), measurement.path.stat()
+        except OSError:
+            return None
+        stamp = (f.st_ino, f.st_size, f.st_mtime_ns, d.st_ino, d.st_mtime_ns)
+        return (str(measurement.pressure_file), stamp, max_bytes)
+
+    @staticmethod
+    def _arrays(capture: TimeDomainCapture | CrankAngleCapture) -> list[np.ndarray]:
+        arrays = [v for v in vars(capture).values() if isinstance(v, np.ndarray)]
+        extra = getattr(capture, "cylinder_pressure_bar", {}) or {}
+        return arrays + [v for v in extra.values() if isinstance(v, np.ndarray)]
+
+    def read(
+        self, measurement: Measurement, campaign: Campaign, *, max_bytes: int, keep: bool
+    ) -> TimeDomainCapture | CrankAngleCapture:
+        """``read_pressure_capture``, from this cache when the file is unchanged; a capture
+        read is kept (``keep``) while the budget allows, one served without ``keep`` leaves the
+        cache (its last reader, ``cylinder_metrics``, has it)."""
+        key = self._key(measurement, max_bytes)
+        with self._lock:
+            held = self._entries.get(key) if key is not None else None
+            if held is not None and not keep:
+                del self._entries[key]
+                self._bytes -= sum(a.nbytes for a in self._arrays(held))
+        if held is not None:
+            return held
+        capture = read_pressure_capture(measurement, campaign, max_bytes=max_bytes)
+        if keep and key is not None:
+            arrays = self._arrays(capture)
+            size = sum(a.nbytes for a in arrays)
+            with self._lock:
+                if self._bytes + size <= self.max_bytes:
+                    for a in arrays:
+                        a.setflags(write=False)
+                    self._entries[key] = capture
+                    self._bytes += size
+        return capture
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+            self._bytes = 0
+
+
+CAPTURES = CaptureCache(HAND_OVER.max_bytes // 4)
 
 
 def capture_frame(capture: TimeDomainCapture | CrankAngleCapture) -> pl.DataFrame:
@@ -373,18 +222,119 @@ def capture_from_frame(frame: pl.DataFrame, source: Path) -> TimeDomainCapture |
     )
 
 
-@dg.asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
-    deps=["operating_points"],  # the unknown-op / op-set-point-mismatch gate reads it
-    kinds={"numpy", "parquet"},
-    description="Validated samples of each measurement's pressure file (TDMS, CSV, Parquet or "
-    "crank-angle CSV), pressure in bar (not yet pegged), encoder channels in volts.",
+# ------------------------------------------------------------------------------ checks
+
+
+@check(
+    "pressure_cycles",
+    "Every averaged measurement has at least the configured number of complete, unflagged "
+    "cycles, and no flagged cycle in its mean.",
 )
-def raw_captures(
-    context: dg.AssetExecutionContext, config: CaptureConfig, settings: CyclebenchSettings
-) -> dg.MaterializeResult:
+def enough_valid_cycles(run: CheckRun) -> dg.AssetCheckResult:
+    frames = run.frames("pressure_cycles")
+    if not frames:
+        return run.nothing("no averaged measurement in this run", measurements=0)
+    min_cycles = run.settings.min_cycles
+    fewest = min((int(f["n_cycles"][0]) for f in frames), default=0)
+    results = [
+        (
+            f"{f['campaign'][0]}/{f['measurement'][0]}",
+            int(f["n_cycles"][0]) >= min_cycles,
+            {"valid_cycles": int(f["n_cycles"][0]), "min_cycles": min_cycles},
+        )
+        for f in frames
+    ]
+    return dg.AssetCheckResult(
+        passed=fewest >= min_cycles,
+        metadata={"measurements": len(frames), "fewest_cycles": fewest, **run.record(results)},
+    )
+
+
+@check(
+    "pressure_cycles",
+    "Pegged pressure at intake BDC within 0.05 bar of the intake manifold pressure.",
+)
+def pegged_at_manifold_pressure(run: CheckRun) -> dg.AssetCheckResult:
+    worst = 0.0
+    lo, hi = CrankAngleConfig().peg_window_deg  # the window pressure_cycles pegs (not a setting)
+    frames = run.frames("pressure_cycles")
+    if not frames:
+        return run.nothing("no averaged measurement in this run", measurements=0)
+    results = []
+    for f in frames:
+        key = f"{f['campaign'][0]}/{f['measurement'][0]}"
+        _, measurement = measurement_of(run.settings, key)
+        bdc = f.filter(pl.col("crank_deg").is_between(lo, hi))["pressure_bar"].mean()
+        error = abs(float(bdc) - measurement.intake_manifold_pressure_bar)
+        worst = max(worst, error)
+        numbers = {
+            "pegged_bdc_pressure_bar": float(bdc),
+            "intake_manifold_pressure_bar": measurement.intake_manifold_pressure_bar,
+            "error_bar": error,
+            "tolerance_bar": 0.05,
+        }
+        results.append((key, error <= 0.05, numbers))
+    return dg.AssetCheckResult(
+        passed=worst <= 0.05,
+        metadata={"max_error_bar": worst, "measurements": len(frames), **run.record(results)},
+    )
+
+
+@check(
+    "motored_tdc",
+    "A TDC reference exists for every campaign of the run ([tdc] measured_deg or "
+    "index_to_tdc_deg in campaign.toml, or a processed motored recording).",
+)
+def tdc_found(run: CheckRun) -> dg.AssetCheckResult:
+    campaigns = sorted({k.partition("/")[0] for k in run.keys})
+    missing, sources = [], {}
+    for name in campaigns:
+        try:
+            campaign = load_campaign(run.settings.landing_path / name)
+        except BenchDataError:
+            continue  # set aside with its reason; not a TDC matter
+        rows = read_campaign_partitions(run.settings.warehouse, "motored_tdc", name)
+        given = campaign.index_to_tdc_deg is not None or campaign.measured_tdc is not None
+        motored = rows is not None and rows.height > 0
+        sources[name] = "campaign.toml" if given else "motored recording" if motored else "none"
+        if not given and not motored:
+            missing.append(name)
+    results = [  # each measurement by its campaign's reference
+        (key, sources[c] != "none", {"campaign": c, "tdc_reference": sources[c]})
+        for key in run.keys
+        if (c := key.partition("/")[0]) in sources
+    ]
+    return dg.AssetCheckResult(
+        passed=not missing,
+        metadata={
+            "campaigns": len(campaigns),
+            "without_tdc": dg.MetadataValue.json(missing),
+            **run.record(results),
+        },
+    )
+
+
+@per_measurement_asset(
+    name="raw_captures",
+    config=CaptureConfig,
+    specs=[
+        dg.AssetSpec(
+            "raw_captures",
+            deps=["operating_points"],  # the unknown-op / op-set-point-mismatch gate reads it
+            kinds={"numpy", "parquet"},
+            description="Validated samples of each measurement's pressure file (TDMS, CSV, "
+            "Parquet or crank-angle CSV), pressure in bar (not yet pegged), encoder channels in "
+            "volts.",
+        )
+    ],
+)
+def raw_captures(step: Step, config: CaptureConfig) -> Work:
+    settings = step.settings
+    CAPTURES.clear()  # what an earlier run read is not kept for this one
+    # kept for cylinder_metrics when it runs in this process after this step
+    step.extra["keep_captures"] = (
+        dg.AssetKey("cylinder_metrics") in step.context.selected_asset_keys
+    )
     planned = read_artefact(settings.warehouse, "operating_points")
     # per vehicle, each OP with its grid cell and planned point, for the op-set-point-mismatch
     # gate (names only from a table written before the cells were stored; vehicle None from one
@@ -412,15 +362,18 @@ def raw_captures(
         # `cyclebench pending` never start them again; a set-aside one waits for a change)
         record_processed_folder(settings.warehouse, settings.landing_path, key)
         clear_rejection(settings.warehouse, key)
-        campaign, measurement = load_measurement(settings.landing_path, key)
+        campaign, measurement = measurement_of(settings, key)
         if by_vehicle:
             check_operating_point(
                 measurement,
                 operating_points_of_vehicle(campaign, by_vehicle),
                 margin_cells=config.op_cell_margin_cells,
             )
-        capture = read_pressure_capture(
-            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2)
+        capture = CAPTURES.read(
+            measurement,
+            campaign,
+            max_bytes=int(config.max_capture_mb * 1024**2),
+            keep=step.extra["keep_captures"],
         )
         rows = write_partition(
             settings.warehouse,
@@ -430,7 +383,7 @@ def raw_captures(
         )
         return {"rows": rows}
 
-    return for_each_measurement(context, settings, "raw_captures", work)
+    return work
 
 
 def load_capture(
@@ -439,7 +392,7 @@ def load_capture(
     frame = read_partition(settings.warehouse, "raw_captures", key)
     if frame is None:
         return None
-    campaign, measurement = load_measurement(settings.landing_path, key)
+    campaign, measurement = measurement_of(settings, key)
     return campaign, measurement, capture_from_frame(frame, measurement.pressure_file)
 
 
@@ -462,24 +415,29 @@ TDC_SCHEMA = {
 }
 
 
-@dg.asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
-    deps=[raw_captures],
-    kinds={"numpy", "parquet"},
-    description="For each motored recording: the angle from the encoder index to firing TDC "
-    "(peak of the motored cycle plus the thermodynamic loss angle). Fired recordings write nothing.",
+@per_measurement_asset(
+    name="motored_tdc",
+    config=CaptureConfig,
+    specs=[
+        dg.AssetSpec(
+            "motored_tdc",
+            deps=["raw_captures"],
+            kinds={"numpy", "parquet"},
+            description="For each motored recording: the angle from the encoder index to firing "
+            "TDC (peak of the motored cycle plus the thermodynamic loss angle). Fired recordings "
+            "write nothing.",
+        )
+    ],
+    checks=[tdc_found],
 )
-def motored_tdc(
-    context: dg.AssetExecutionContext, config: CaptureConfig, settings: CyclebenchSettings
-) -> dg.MaterializeResult:
+def motored_tdc(step: Step, config: CaptureConfig) -> Work:
+    settings = step.settings
     cfg = config.crank_angle(settings)
 
     def work(key: str) -> dict[str, float] | None:
         if not partition_path(settings.warehouse, "raw_captures", key).exists():
             return None
-        if load_measurement(settings.landing_path, key)[1].mode != "motored":
+        if measurement_of(settings, key)[1].mode != "motored":
             return {}  # fired: nothing to read here
         campaign, measurement, capture = load_capture(settings, key)
         if isinstance(capture, TimeDomainCapture):
@@ -494,7 +452,7 @@ def motored_tdc(
         )
         return {"index_to_tdc_deg": est.index_to_tdc_deg}
 
-    return for_each_measurement(context, settings, "motored_tdc", work)
+    return work
 
 
 def campaign_tdc(settings: CyclebenchSettings, campaign: Campaign, domain: str) -> TdcReference:
@@ -523,14 +481,14 @@ def campaign_tdc_deg(settings: CyclebenchSettings, campaign: Campaign, domain: s
 # ------------------------------------------------------------------------------ pressure_cycles
 
 
-@dg.multi_asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
+@per_measurement_asset(
+    name="pressure_cycles",
+    config=CaptureConfig,
+    checks=[enough_valid_cycles, pegged_at_manifold_pressure],
     specs=[
         dg.AssetSpec(
             "pressure_cycles",
-            deps=[raw_captures, motored_tdc],
+            deps=["raw_captures", "motored_tdc"],
             kinds={"numpy", "parquet"},
             description="Mean and standard deviation of pegged cylinder pressure per crank angle "
             "(uniform grid, 0 = firing TDC) over the valid cycles of each measurement, with the "
@@ -538,15 +496,14 @@ def campaign_tdc_deg(settings: CyclebenchSettings, campaign: Campaign, domain: s
         ),
         dg.AssetSpec(
             "pressure_cycle_traces",
-            deps=[raw_captures, motored_tdc],
+            deps=["raw_captures", "motored_tdc"],
             kinds={"numpy", "parquet"},
             description="Every complete cycle on the same grid, with its valid flag and reason.",
         ),
     ],
 )
-def pressure_cycles(
-    context: dg.AssetExecutionContext, config: CaptureConfig, settings: CyclebenchSettings
-):
+def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
+    settings = step.settings
     cfg = config.crank_angle(settings)
     stats: dict[str, list[float]] = {"peg_error_bar": [], "n_cycles": [], "flagged": []}
 
@@ -611,133 +568,11 @@ def pressure_cycles(
         stats["flagged"].append(int(n - cycles.n_cycles))
         return {"valid_cycles": cycles.n_cycles, "flagged_cycles": int(n - cycles.n_cycles)}
 
-    result = for_each_measurement(context, settings, "pressure_cycles", work)
-    meta = dict(result.metadata or {})
-    meta["min_valid_cycles"] = int(min(stats["n_cycles"], default=0))
-    meta["flagged_cycles_left_out"] = int(sum(stats["flagged"]))
-    meta["max_peg_error_bar"] = float(max(stats["peg_error_bar"], default=0.0))
-    yield dg.MaterializeResult(asset_key="pressure_cycles", metadata=meta)
-    yield dg.MaterializeResult(
-        asset_key="pressure_cycle_traces", metadata=dict(result.metadata or {})
-    )
-
-
-# ------------------------------------------------------------------------------ checks
-
-
-def partition_frames(
-    settings: CyclebenchSettings, keys: Sequence[str], asset: str
-) -> list[pl.DataFrame]:
-    """The written partitions of ``asset`` among ``keys`` (set-aside ones are simply absent)."""
-    return [f for k in keys if (f := read_partition(settings.warehouse, asset, k)) is not None]
-
-
-def partition_table(settings: CyclebenchSettings, keys: Sequence[str], asset: str) -> pl.DataFrame:
-    """Those partitions as one frame (empty when none)."""
-    frames = partition_frames(settings, keys, asset)
-    return pl.concat(frames, how="diagonal_relaxed") if frames else pl.DataFrame()
-
-
-@dg.asset_check(
-    asset="pressure_cycles",
-    description="Every averaged measurement has at least the "
-    "configured number of complete, unflagged cycles, and no flagged cycle in its mean.",
-    partitions_def=measurement_partitions,
-)
-def enough_valid_cycles(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    frames = partition_frames(settings, context.partition_keys, "pressure_cycles")
-    if not frames:
-        return nothing_to_check("no averaged measurement in this run", measurements=0)
-    fewest = min((int(f["n_cycles"][0]) for f in frames), default=0)
-    results = [
-        (
-            f"{f['campaign'][0]}/{f['measurement'][0]}",
-            int(f["n_cycles"][0]) >= settings.min_cycles,
-            {"valid_cycles": int(f["n_cycles"][0]), "min_cycles": settings.min_cycles},
-        )
-        for f in frames
-    ]
-    return dg.AssetCheckResult(
-        passed=fewest >= settings.min_cycles,
-        metadata={
-            "measurements": len(frames),
-            "fewest_cycles": fewest,
-            **record_per_measurement(context, results),
-        },
-    )
-
-
-@dg.asset_check(
-    asset="pressure_cycles",
-    description="Pegged pressure at intake BDC within 0.05 bar of the intake manifold pressure.",
-    partitions_def=measurement_partitions,
-)
-def pegged_at_manifold_pressure(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    worst = 0.0
-    lo, hi = CrankAngleConfig().peg_window_deg  # the window pressure_cycles pegs (not a setting)
-    frames = partition_frames(settings, context.partition_keys, "pressure_cycles")
-    if not frames:
-        return nothing_to_check("no averaged measurement in this run", measurements=0)
-    results = []
-    for f in frames:
-        key = f"{f['campaign'][0]}/{f['measurement'][0]}"
-        _, measurement = load_measurement(settings.landing_path, key)
-        bdc = f.filter(pl.col("crank_deg").is_between(lo, hi))["pressure_bar"].mean()
-        error = abs(float(bdc) - measurement.intake_manifold_pressure_bar)
-        worst = max(worst, error)
-        numbers = {
-            "pegged_bdc_pressure_bar": float(bdc),
-            "intake_manifold_pressure_bar": measurement.intake_manifold_pressure_bar,
-            "error_bar": error,
-            "tolerance_bar": 0.05,
+    step.finish = lambda: {
+        "pressure_cycles": {
+            "min_valid_cycles": int(min(stats["n_cycles"], default=0)),
+            "flagged_cycles_left_out": int(sum(stats["flagged"])),
+            "max_peg_error_bar": float(max(stats["peg_error_bar"], default=0.0)),
         }
-        results.append((key, error <= 0.05, numbers))
-    return dg.AssetCheckResult(
-        passed=worst <= 0.05,
-        metadata={
-            "max_error_bar": worst,
-            "measurements": len(frames),
-            **record_per_measurement(context, results),
-        },
-    )
-
-
-@dg.asset_check(
-    asset="motored_tdc",
-    description="A TDC reference exists for every campaign of the run ([tdc] measured_deg or "
-    "index_to_tdc_deg in campaign.toml, or a processed motored recording).",
-    partitions_def=measurement_partitions,
-)
-def tdc_found(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    campaigns = sorted({k.partition("/")[0] for k in context.partition_keys})
-    missing, sources = [], {}
-    for name in campaigns:
-        try:
-            campaign = read_campaign(settings.landing_path / name)
-        except BenchDataError:
-            continue  # set aside with its reason; not a TDC matter
-        rows = read_campaign_partitions(settings.warehouse, "motored_tdc", name)
-        given = campaign.index_to_tdc_deg is not None or campaign.measured_tdc is not None
-        motored = rows is not None and rows.height > 0
-        sources[name] = "campaign.toml" if given else "motored recording" if motored else "none"
-        if not given and not motored:
-            missing.append(name)
-    results = [  # each measurement by its campaign's reference
-        (key, sources[c] != "none", {"campaign": c, "tdc_reference": sources[c]})
-        for key in context.partition_keys
-        if (c := key.partition("/")[0]) in sources
-    ]
-    return dg.AssetCheckResult(
-        passed=not missing,
-        metadata={
-            "campaigns": len(campaigns),
-            "without_tdc": dg.MetadataValue.json(missing),
-            **record_per_measurement(context, results),
-        },
-    )
+    }
+    return work

@@ -9,25 +9,20 @@ import dagster as dg
 import numpy as np
 import polars as pl
 
-from assets.checks import (
-    nothing_to_check,
-    other_modes,
-    record_per_measurement,
-    row_keys,
-    row_results,
-)
-from assets.defs.bench import (
-    GROUP,
-    SINGLE_RUN,
-    for_each_measurement,
+from assets.checks import row_results
+from assets.per_measurement import (
+    CheckRun,
+    Step,
+    Work,
+    check,
     identity,
-    partition_table,
+    measurement_of,
+    per_measurement_asset,
+    uncertainty_of,
     with_identity,
 )
-from assets.partitions import measurement_partitions
 from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
-from assets.storage.landing import load_measurement
 from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.plausibility import (
     check_fmep_bar,
@@ -69,7 +64,6 @@ from pipelines.combustion.uncertainty import (
     mean_cycle_uncertainty_columns,
     tdc_standard_uncertainty_deg,
 )
-from pipelines.exhaust.uncertainty import uncertainty_spec
 from pipelines.report.figures_measurement import measurement_thumbnail_svg
 from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
@@ -222,29 +216,110 @@ def _trapped_columns(trapped: TrappedCharge, charge: ChargeProperties) -> dict[s
     }
 
 
-@dg.asset(
-    name="heat_release",
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
-    deps=["pressure_cycles", "emissions", "substitution_ratio"],
-    kinds={"numpy", "parquet"},
-    description="Apparent net heat release rate (Eq. 17) and cumulative heat release of each "
-    "measurement's averaged cycle; gross values when a wall-heat model is configured; the fuel "
-    "burn's rate and cumulative (gas properties from the charge composition, lambda from the "
-    "exhaust stage). Motored recordings too, as a check (their net heat release must stay near "
-    "zero).",
+@check("combustion_metrics", "Fired measurements burn in order: CA10 < CA50 < CA90.")
+def burn_order(run: CheckRun) -> dg.AssetCheckResult:
+    fired, skipped = run.rows_of_mode("combustion_metrics", "fired")
+    if not fired.height:
+        return run.nothing("no fired measurement in this run", skipped, fired=0)
+    ok = check_burn_order(fired["ca10_deg"], fired["ca50_deg"], fired["ca90_deg"])
+    bad = fired.filter(~pl.Series(ok))["measurement"].to_list()
+    return dg.AssetCheckResult(
+        passed=bool(ok.all()),
+        metadata={
+            "fired": fired.height,
+            "out_of_order": dg.MetadataValue.json(bad),
+            **run.record(row_results(fired, ok, ["ca10_deg", "ca50_deg", "ca90_deg"]), skipped),
+        },
+    )
+
+
+@check(
+    "combustion_metrics",
+    "IMEP is consistent with the brake torque: IMEP > BMEP and FMEP = IMEP - BMEP within "
+    "0.3-3.5 bar.",
 )
-def heat_release_curves(
-    context: dg.AssetExecutionContext, config: HeatReleaseSettings, settings: CyclebenchSettings
-) -> dg.MaterializeResult:
+def imep_consistent_with_torque(run: CheckRun) -> dg.AssetCheckResult:
+    fired, skipped = run.rows_of_mode("combustion_metrics", "fired")
+    if not fired.height:
+        return run.nothing("no fired measurement in this run", skipped, fired=0)
+    ok = check_fmep_plausible(fired["fmep_bar"])
+    return dg.AssetCheckResult(
+        passed=bool(ok.all()),
+        metadata={
+            "fmep_min_bar": float(fired["fmep_bar"].min()),
+            "fmep_max_bar": float(fired["fmep_bar"].max()),
+            "implausible": dg.MetadataValue.json(
+                fired.filter(~pl.Series(ok))["measurement"].to_list()
+            ),
+            **run.record(row_results(fired, ok, ["imep_net_bar", "bmep_bar", "fmep_bar"]), skipped),
+        },
+    )
+
+
+@check(
+    "combustion_metrics",
+    "Motored recordings release no heat: the heat 'released' by the apparent analysis (rise of "
+    "the cumulative after its minimum; wall loss only lowers it) within 5 % of the compression "
+    "work.",
+)
+def motored_heat_release_near_zero(run: CheckRun) -> dg.AssetCheckResult:
+    motored, skipped = run.rows_of_mode("combustion_metrics", "motored")
+    if not motored.height:
+        return run.nothing("no motored recording in this run", skipped, motored=0)
+    worst, results = 0.0, []
+    for row in motored.iter_rows(named=True):
+        key = f"{row['campaign']}/{row['measurement']}"
+        mean = read_partition(run.settings.warehouse, "pressure_cycles", key)
+        campaign, _ = measurement_of(run.settings, key)
+        work = compression_work_j(
+            campaign.geometry,
+            mean["crank_deg"].to_numpy(),
+            mean["pressure_bar"].to_numpy() * PA_PER_BAR,
+        )
+        passed = check_motored_heat_release(row["total_hr_net_j"], row["total_gross_hr_j"], work)
+        numbers = {
+            "total_hr_net_j": row["total_hr_net_j"],
+            "total_gross_hr_j": row["total_gross_hr_j"],
+            "compression_work_j": work,
+            "heat_over_compression_work": abs(row["total_hr_net_j"]) / work,
+        }
+        results.append((key, passed, numbers))
+        worst = max(worst, abs(row["total_hr_net_j"]) / work)
+    return dg.AssetCheckResult(
+        passed=all(p for _, p, _ in results),
+        metadata={
+            "motored": len(results),
+            "max_heat_over_compression_work": worst,
+            **run.record(results, skipped),
+        },
+    )
+
+
+@per_measurement_asset(
+    name="heat_release",
+    config=HeatReleaseSettings,
+    specs=[
+        dg.AssetSpec(
+            "heat_release",
+            deps=["pressure_cycles", "emissions", "substitution_ratio"],
+            kinds={"numpy", "parquet"},
+            description="Apparent net heat release rate (Eq. 17) and cumulative heat release of "
+            "each measurement's averaged cycle; gross values when a wall-heat model is "
+            "configured; the fuel burn's rate and cumulative (gas properties from the charge "
+            "composition, lambda from the exhaust stage). Motored recordings too, as a check "
+            "(their net heat release must stay near zero).",
+        )
+    ],
+)
+def heat_release_curves(step: Step, config: HeatReleaseSettings) -> Work:
+    settings = step.settings
     cfg = config.heat_release_config()
 
     def work(key: str) -> dict[str, float] | None:
         mean = read_partition(settings.warehouse, "pressure_cycles", key)
         if mean is None:
             return None
-        campaign, measurement = load_measurement(settings.landing_path, key)
+        campaign, measurement = measurement_of(settings, key)
         crank, p_pa = mean["crank_deg"].to_numpy(), mean["pressure_bar"].to_numpy() * PA_PER_BAR
         charge, _ = analysis_charge(settings, key, campaign, measurement)
         trapped = analysis_trapped_charge(
@@ -276,13 +351,13 @@ def heat_release_curves(
         write_partition(settings.warehouse, "heat_release", key, with_identity(frame, measurement))
         return {"peak": float(np.max(hr.peak_net_hrr_j_per_deg))}
 
-    return for_each_measurement(context, settings, "heat_release", work)
+    return work
 
 
-@dg.multi_asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
+@per_measurement_asset(
+    name="combustion_metrics",
+    config=HeatReleaseSettings,
+    checks=[burn_order, imep_consistent_with_torque, motored_heat_release_near_zero],
     specs=[
         dg.AssetSpec(
             "combustion_metrics",
@@ -303,9 +378,8 @@ def heat_release_curves(
         ),
     ],
 )
-def combustion_metrics(
-    context: dg.AssetExecutionContext, config: HeatReleaseSettings, settings: CyclebenchSettings
-):
+def combustion_metrics(step: Step, config: HeatReleaseSettings) -> Work:
+    settings, context = step.settings, step.context
     cfg = config.heat_release_config()
 
     def work(key: str) -> dict[str, float] | None:
@@ -313,7 +387,7 @@ def combustion_metrics(
         mean = read_partition(settings.warehouse, "pressure_cycles", key)
         if traces is None or mean is None:
             return None
-        campaign, measurement = load_measurement(settings.landing_path, key)
+        campaign, measurement = measurement_of(settings, key)
         valid = traces.filter(pl.col("valid"))
         crank = mean["crank_deg"].to_numpy()  # the float64 grid (traces store it as float32)
         n_points = crank.size
@@ -343,7 +417,7 @@ def combustion_metrics(
             "torque_nm": measurement.torque_nm,
         }
         row["bmep_bar"] = float(bmep_bar(measurement.torque_nm, total_vd))
-        spec = uncertainty_spec(campaign.raw, campaign.path / "campaign.toml")
+        spec = uncertainty_of(campaign)
         try:  # TDC, gain and pegging re-run on the mean cycle (docs/method.md §11)
             row.update(
                 mean_cycle_uncertainty_columns(
@@ -423,11 +497,7 @@ def combustion_metrics(
         )
         return measurement_summary(settings, key, row, n_valid=valid.height // n_points)
 
-    result = for_each_measurement(context, settings, "combustion_metrics", work)
-    yield dg.MaterializeResult(asset_key="combustion_metrics", metadata=dict(result.metadata or {}))
-    yield dg.MaterializeResult(
-        asset_key="combustion_metrics_per_cycle", metadata=dict(result.metadata or {})
-    )
+    return work
 
 
 def _indicating(
@@ -500,106 +570,3 @@ def measurement_summary(
             f"{base64.b64encode(svg.encode()).decode()})"
         )
     return summary
-
-
-@dg.asset_check(
-    asset="combustion_metrics",
-    description="Fired measurements burn in order: CA10 < CA50 < CA90.",
-    partitions_def=measurement_partitions,
-)
-def burn_order(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    rows = partition_table(settings, context.partition_keys, "combustion_metrics")
-    fired = rows.filter(pl.col("mode") == "fired") if rows.height else rows
-    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(fired), "fired")
-    if not fired.height:
-        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
-    ok = check_burn_order(fired["ca10_deg"], fired["ca50_deg"], fired["ca90_deg"])
-    bad = fired.filter(~pl.Series(ok))["measurement"].to_list()
-    return dg.AssetCheckResult(
-        passed=bool(ok.all()),
-        metadata={
-            "fired": fired.height,
-            "out_of_order": dg.MetadataValue.json(bad),
-            **record_per_measurement(
-                context, row_results(fired, ok, ["ca10_deg", "ca50_deg", "ca90_deg"]), skipped
-            ),
-        },
-    )
-
-
-@dg.asset_check(
-    asset="combustion_metrics",
-    description="IMEP is consistent with the brake "
-    "torque: IMEP > BMEP and FMEP = IMEP - BMEP within 0.3-3.5 bar.",
-    partitions_def=measurement_partitions,
-)
-def imep_consistent_with_torque(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    rows = partition_table(settings, context.partition_keys, "combustion_metrics")
-    fired = rows.filter(pl.col("mode") == "fired") if rows.height else rows
-    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(fired), "fired")
-    if not fired.height:
-        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
-    ok = check_fmep_plausible(fired["fmep_bar"])
-    return dg.AssetCheckResult(
-        passed=bool(ok.all()),
-        metadata={
-            "fmep_min_bar": float(fired["fmep_bar"].min()),
-            "fmep_max_bar": float(fired["fmep_bar"].max()),
-            "implausible": dg.MetadataValue.json(
-                fired.filter(~pl.Series(ok))["measurement"].to_list()
-            ),
-            **record_per_measurement(
-                context, row_results(fired, ok, ["imep_net_bar", "bmep_bar", "fmep_bar"]), skipped
-            ),
-        },
-    )
-
-
-@dg.asset_check(
-    asset="combustion_metrics",
-    description="Motored recordings release no heat: the heat 'released' by the apparent "
-    "analysis (rise of the cumulative after its minimum; wall loss only lowers it) within 5 % of "
-    "the compression work.",
-    partitions_def=measurement_partitions,
-)
-def motored_heat_release_near_zero(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    rows = partition_table(settings, context.partition_keys, "combustion_metrics")
-    motored = rows.filter(pl.col("mode") == "motored") if rows.height else rows
-    skipped = other_modes(
-        settings.landing_path, context.partition_keys, row_keys(motored), "motored"
-    )
-    if not motored.height:
-        return nothing_to_check("no motored recording in this run", context, skipped, motored=0)
-    worst, results = 0.0, []
-    for row in motored.iter_rows(named=True):
-        key = f"{row['campaign']}/{row['measurement']}"
-        mean = read_partition(settings.warehouse, "pressure_cycles", key)
-        campaign, _ = load_measurement(settings.landing_path, key)
-        work = compression_work_j(
-            campaign.geometry,
-            mean["crank_deg"].to_numpy(),
-            mean["pressure_bar"].to_numpy() * PA_PER_BAR,
-        )
-        passed = check_motored_heat_release(row["total_hr_net_j"], row["total_gross_hr_j"], work)
-        numbers = {
-            "total_hr_net_j": row["total_hr_net_j"],
-            "total_gross_hr_j": row["total_gross_hr_j"],
-            "compression_work_j": work,
-            "heat_over_compression_work": abs(row["total_hr_net_j"]) / work,
-        }
-        results.append((key, passed, numbers))
-        worst = max(worst, abs(row["total_hr_net_j"]) / work)
-    return dg.AssetCheckResult(
-        passed=all(p for _, p, _ in results),
-        metadata={
-            "motored": len(results),
-            "max_heat_over_compression_work": worst,
-            **record_per_measurement(context, results, skipped),
-        },
-    )

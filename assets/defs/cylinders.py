@@ -1,57 +1,58 @@
-"""Every cylinder (issue 14): ``cylinder_metrics``, one row per measurement x indicated cylinder
-(IMEP, pmax, CA50, COV of IMEP), from :mod:`pipelines.bench.cylinders`. The indicated cylinder's
-``pressure`` and, when ``campaign.toml`` gives ``[engine] firing_order``, each ``pressure_<k>``
-channel of the time-domain capture (re-read from the landing folder: ``raw_captures`` keeps the
-indicated cylinder only); a measurement without extra channels, or a crank-angle capture, gives
-one row, its indicated cylinder's. The view ``cylinder_balance`` (sql/) compares the cylinders."""
+"""Every cylinder: ``cylinder_metrics``, one row per measurement x indicated cylinder (IMEP, pmax,
+CA50, COV of IMEP), from :mod:`pipelines.bench.cylinders`. The indicated cylinder's ``pressure``
+and, when ``campaign.toml`` gives ``[engine] firing_order``, each ``pressure_<k>`` channel of the
+time-domain capture (as ``raw_captures`` read it in the same run, else read again from the landing
+folder: ``raw_captures`` keeps the indicated cylinder only); a measurement without extra channels,
+or a crank-angle capture, gives one row, its indicated cylinder's. The view ``cylinder_balance``
+(sql/) compares the cylinders."""
 
 import dagster as dg
 import polars as pl
 
-from assets.defs.bench import (
-    GROUP,
-    SINGLE_RUN,
-    CaptureConfig,
-    campaign_tdc,
-    for_each_measurement,
+from assets.defs.bench import CAPTURES, CaptureConfig, campaign_tdc
+from assets.defs.combustion import HeatReleaseSettings, analysis_charge, analysis_trapped_charge
+from assets.per_measurement import (
+    Step,
+    Work,
+    measurement_of,
+    per_measurement_asset,
     with_identity,
 )
-from assets.defs.combustion import HeatReleaseSettings, analysis_charge, analysis_trapped_charge
-from assets.partitions import measurement_partitions
-from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
-from assets.storage.landing import load_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
-from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture
+from pipelines.bench.readers import TimeDomainCapture
 from pipelines.units import PA_PER_BAR
 
 
-@dg.asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
-    deps=["pressure_cycles", "emissions", "substitution_ratio"],
-    kinds={"numpy", "parquet"},
-    description="One row per measurement and indicated cylinder: the cylinder, its TDC offset "
-    "from the indicated cylinder (firing order / [cylinders] of campaign.toml), its index-to-TDC "
-    "angle (mod 360, as pressure_cycles.tdc_offset_deg; the revolution from its own pressure), "
-    "IMEP net and "
-    "gross, pmax and its angle, CA50, COV and std of IMEP over its valid cycles (the default "
-    "heat-release settings, the measurement's charge and each cylinder's IVC temperature as "
-    "combustion_metrics takes them). Without pressure_<k> channels, the indicated cylinder's row only.",
+@per_measurement_asset(
+    name="cylinder_metrics",
+    config=CaptureConfig,
+    specs=[
+        dg.AssetSpec(
+            "cylinder_metrics",
+            deps=["pressure_cycles", "emissions", "substitution_ratio"],
+            kinds={"numpy", "parquet"},
+            description="One row per measurement and indicated cylinder: the cylinder, its TDC offset "
+            "from the indicated cylinder (firing order / [cylinders] of campaign.toml), its index-to-TDC "
+            "angle (mod 360, as pressure_cycles.tdc_offset_deg; the revolution from its own pressure), "
+            "IMEP net and "
+            "gross, pmax and its angle, CA50, COV and std of IMEP over its valid cycles (the default "
+            "heat-release settings, the measurement's charge and each cylinder's IVC temperature as "
+            "combustion_metrics takes them). Without pressure_<k> channels, the indicated cylinder's row only.",
+        )
+    ],
 )
-def cylinder_metrics(
-    context: dg.AssetExecutionContext, config: CaptureConfig, settings: CyclebenchSettings
-) -> dg.MaterializeResult:
+def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
+    settings = step.settings
     cfg = config.crank_angle(settings)
 
     def work(key: str) -> dict[str, float] | None:
         if read_partition(settings.warehouse, "pressure_cycles", key) is None:
             return None
-        campaign, measurement = load_measurement(settings.landing_path, key)
-        capture = read_pressure_capture(
-            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2)
+        campaign, measurement = measurement_of(settings, key)
+        capture = CAPTURES.read(  # as raw_captures read it in this run, else the file
+            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2), keep=False
         )
         if isinstance(capture, TimeDomainCapture):
             tdc = campaign_tdc(settings, campaign, "time")
@@ -86,4 +87,4 @@ def cylinder_metrics(
         )
         return {"cylinders": frame.height}
 
-    return for_each_measurement(context, settings, "cylinder_metrics", work)
+    return work

@@ -5,18 +5,18 @@ analyzer means, three lambdas, brake-specific g/kWh, carbon balance) and ``subst
 import dagster as dg
 import polars as pl
 
-from assets.checks import (
-    nothing_to_check,
-    other_modes,
-    record_per_measurement,
-    row_keys,
-    row_results,
+from assets.checks import row_results
+from assets.per_measurement import (
+    CheckRun,
+    Step,
+    Work,
+    check,
+    identity,
+    measurement_of,
+    per_measurement_asset,
+    uncertainty_of,
 )
-from assets.defs.bench import GROUP, SINGLE_RUN, for_each_measurement, identity, partition_table
-from assets.partitions import measurement_partitions
-from assets.resources import CyclebenchSettings
 from assets.storage.files import partition_path, write_partition
-from assets.storage.landing import load_measurement
 from pipelines.bench.readers import read_emissions_log, read_fuel_scales_log
 from pipelines.errors import BenchDataError
 from pipelines.exhaust.emissions import (
@@ -25,7 +25,7 @@ from pipelines.exhaust.emissions import (
     fired_measurement_rows,
 )
 from pipelines.exhaust.fuel_flow import SR_TOLERANCE_PCT, check_sr_within_tolerance
-from pipelines.exhaust.uncertainty import measurement_uncertainty_rows, uncertainty_spec
+from pipelines.exhaust.uncertainty import measurement_uncertainty_rows
 
 
 class EmissionsSettings(dg.Config):
@@ -35,10 +35,73 @@ class EmissionsSettings(dg.Config):
     """Refuse a measurement whose scale log is not steady (refill jump, drift) instead of flagging."""
 
 
-@dg.multi_asset(
-    group_name=GROUP,
-    partitions_def=measurement_partitions,
-    backfill_policy=SINGLE_RUN,
+@check("substitution_ratio", f"Measured SR within {SR_TOLERANCE_PCT} %-points of nominal.")
+def sr_within_tolerance(run: CheckRun) -> dg.AssetCheckResult:
+    rows, skipped = run.rows_of_mode("substitution_ratio", "fired", select=False)
+    if rows.height == 0:
+        return run.nothing("no fired measurement in this run", skipped, fired=0)
+    table = check_sr_within_tolerance(rows)
+    return dg.AssetCheckResult(
+        passed=bool(table["passed"].all()),
+        metadata={
+            "fired": rows.height,
+            "max_abs_error_pct": float(table["sr_error_pct"].abs().max()),
+            "outside": dg.MetadataValue.json(
+                table.filter(~pl.col("passed"))["measurement"].to_list()
+            ),
+            **run.record(
+                row_results(
+                    rows.with_columns(sr_error_pct=table["sr_error_pct"]),
+                    table["passed"],
+                    ["sr_pct", "sr_nominal_pct", "sr_error_pct"],
+                ),
+                skipped,
+            ),
+        },
+    )
+
+
+@check(
+    "emissions",
+    "The three lambdas agree within the stated band, and the carbon balance closes (carbon in "
+    "the fuels = carbon in CO2 + CO + HC).",
+)
+def lambdas_and_carbon_balance(run: CheckRun) -> dg.AssetCheckResult:
+    rows, skipped = run.rows_of_mode("emissions", "fired", select=False)
+    if rows.height == 0:
+        return run.nothing("no fired measurement in this run", skipped, fired=0)
+    lam = check_lambda_agreement(rows)
+    carbon = check_carbon_balance(rows)
+    return dg.AssetCheckResult(
+        passed=bool(lam["passed"].all() and carbon["passed"].all()),
+        metadata={
+            "fired": rows.height,
+            "max_lambda_spread_pct": float(rows["lambda_spread_pct"].max()),
+            "carbon_balance_min": float(rows["carbon_balance_ratio"].min()),
+            "carbon_balance_max": float(rows["carbon_balance_ratio"].max()),
+            **run.record(
+                row_results(
+                    rows.with_columns(
+                        lambdas_agree=lam["passed"], carbon_balance_closes=carbon["passed"]
+                    ),
+                    lam["passed"].to_numpy() & carbon["passed"].to_numpy(),
+                    [
+                        "lambda_spread_pct",
+                        "carbon_balance_ratio",
+                        "lambdas_agree",
+                        "carbon_balance_closes",
+                    ],
+                ),
+                skipped,
+            ),
+        },
+    )
+
+
+@per_measurement_asset(
+    name="measurement_emissions",
+    config=EmissionsSettings,
+    checks=[sr_within_tolerance, lambdas_and_carbon_balance],
     specs=[
         dg.AssetSpec(
             "emissions",
@@ -58,13 +121,13 @@ class EmissionsSettings(dg.Config):
         ),
     ],
 )
-def measurement_emissions(
-    context: dg.AssetExecutionContext, config: EmissionsSettings, settings: CyclebenchSettings
-):
+def measurement_emissions(step: Step, config: EmissionsSettings) -> Work:
+    settings, context = step.settings, step.context
+
     def work(key: str) -> dict[str, float] | None:
         if not partition_path(settings.warehouse, "raw_captures", key).exists():
             return None  # set aside upstream
-        campaign, measurement = load_measurement(settings.landing_path, key)
+        campaign, measurement = measurement_of(settings, key)
         if measurement.mode != "fired":
             return {}
         for path, what in (
@@ -76,7 +139,7 @@ def measurement_emissions(
                     measurement.path / what, "missing-file", f"a fired measurement needs {what}"
                 )
         fuel = campaign.fuels[measurement.fuel]
-        spec = uncertainty_spec(campaign.raw, campaign.path / "campaign.toml")
+        spec = uncertainty_of(campaign)
         emissions_log = read_emissions_log(
             measurement.emissions_file, channels=campaign.mdf4_channels
         )
@@ -119,82 +182,4 @@ def measurement_emissions(
             "nox_g_per_kwh": float(em_row["nox_g_per_kwh"]),
         }
 
-    result = for_each_measurement(context, settings, "emissions", work)
-    yield dg.MaterializeResult(asset_key="emissions", metadata=dict(result.metadata or {}))
-    yield dg.MaterializeResult(asset_key="substitution_ratio", metadata=dict(result.metadata or {}))
-
-
-@dg.asset_check(
-    asset="substitution_ratio",
-    description=f"Measured SR within {SR_TOLERANCE_PCT} %-points of nominal.",
-    partitions_def=measurement_partitions,
-)
-def sr_within_tolerance(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    rows = partition_table(settings, context.partition_keys, "substitution_ratio")
-    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(rows), "fired")
-    if rows.height == 0:
-        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
-    table = check_sr_within_tolerance(rows)
-    return dg.AssetCheckResult(
-        passed=bool(table["passed"].all()),
-        metadata={
-            "fired": rows.height,
-            "max_abs_error_pct": float(table["sr_error_pct"].abs().max()),
-            "outside": dg.MetadataValue.json(
-                table.filter(~pl.col("passed"))["measurement"].to_list()
-            ),
-            **record_per_measurement(
-                context,
-                row_results(
-                    rows.with_columns(sr_error_pct=table["sr_error_pct"]),
-                    table["passed"],
-                    ["sr_pct", "sr_nominal_pct", "sr_error_pct"],
-                ),
-                skipped,
-            ),
-        },
-    )
-
-
-@dg.asset_check(
-    asset="emissions",
-    description="The three lambdas agree within the stated band, "
-    "and the carbon balance closes (carbon in the fuels = carbon in CO2 + CO + HC).",
-    partitions_def=measurement_partitions,
-)
-def lambdas_and_carbon_balance(
-    context: dg.AssetCheckExecutionContext, settings: CyclebenchSettings
-) -> dg.AssetCheckResult:
-    rows = partition_table(settings, context.partition_keys, "emissions")
-    skipped = other_modes(settings.landing_path, context.partition_keys, row_keys(rows), "fired")
-    if rows.height == 0:
-        return nothing_to_check("no fired measurement in this run", context, skipped, fired=0)
-    lam = check_lambda_agreement(rows)
-    carbon = check_carbon_balance(rows)
-    return dg.AssetCheckResult(
-        passed=bool(lam["passed"].all() and carbon["passed"].all()),
-        metadata={
-            "fired": rows.height,
-            "max_lambda_spread_pct": float(rows["lambda_spread_pct"].max()),
-            "carbon_balance_min": float(rows["carbon_balance_ratio"].min()),
-            "carbon_balance_max": float(rows["carbon_balance_ratio"].max()),
-            **record_per_measurement(
-                context,
-                row_results(
-                    rows.with_columns(
-                        lambdas_agree=lam["passed"], carbon_balance_closes=carbon["passed"]
-                    ),
-                    lam["passed"].to_numpy() & carbon["passed"].to_numpy(),
-                    [
-                        "lambda_spread_pct",
-                        "carbon_balance_ratio",
-                        "lambdas_agree",
-                        "carbon_balance_closes",
-                    ],
-                ),
-                skipped,
-            ),
-        },
-    )
+    return work

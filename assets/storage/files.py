@@ -167,24 +167,38 @@ def partition_path(warehouse: str, asset: str, partition_key: str) -> UPath:
     return UPath(warehouse) / asset / partition_folder(partition_key) / PARQUET_FILE
 
 
-def write_partition(warehouse: str, asset: str, partition_key: str, frame: Any) -> int:
-    """Write one partition of ``asset`` atomically and keep it for the next step of this process
-    (:data:`assets.storage.handover.HAND_OVER`); returns the row count."""
+def store_table(location: object, frame: Any) -> int:
+    """The one write of a warehouse table, whoever writes it (the IO manager, a per-measurement
+    step): atomic (:func:`write_parquet_atomic`), and kept for the next step of this process
+    (:data:`assets.storage.handover.HAND_OVER`) when local; returns the row count."""
     table = to_arrow(frame)
-    path = partition_path(warehouse, asset, partition_key)
-    write_parquet_atomic(table, path)
-    if (local := local_path(path)) is not None:
+    write_parquet_atomic(table, location)
+    if (local := local_path(location)) is not None:
         HAND_OVER.put(local, table)
     return table.num_rows
 
 
+def load_table(location: object) -> pl.DataFrame | None:
+    """The one read of a warehouse table: what this process wrote there while the file is still
+    that one (:data:`assets.storage.handover.HAND_OVER`), else the file; None if there is none."""
+    local = local_path(location)
+    if local is not None:
+        if (table := HAND_OVER.get(local)) is not None:
+            return pl.from_arrow(table)  # type: ignore[return-value]
+        return read_parquet(local) if local.exists() else None
+    remote = location if isinstance(location, UPath) else UPath(str(location))
+    return read_parquet(remote) if remote.exists() else None
+
+
+def write_partition(warehouse: str, asset: str, partition_key: str, frame: Any) -> int:
+    """Write one partition of ``asset`` (:func:`store_table`); returns the row count."""
+    return store_table(partition_path(warehouse, asset, partition_key), frame)
+
+
 def read_partition(warehouse: str, asset: str, partition_key: str) -> pl.DataFrame | None:
-    """One partition of ``asset``, or None if it was never written (e.g. set aside upstream)."""
-    path = partition_path(warehouse, asset, partition_key)
-    local = local_path(path)
-    if local is not None and (table := HAND_OVER.get(local)) is not None:
-        return pl.from_arrow(table)  # type: ignore[return-value]
-    return read_parquet(path) if path.exists() else None
+    """One partition of ``asset`` (:func:`load_table`), or None if it was never written (e.g.
+    set aside upstream)."""
+    return load_table(partition_path(warehouse, asset, partition_key))
 
 
 def read_campaign_partitions(warehouse: str, asset: str, campaign: str) -> pl.DataFrame | None:

@@ -30,7 +30,7 @@ def _default_handover_bytes() -> int:
 
 def table_bytes(table: pa.Table) -> int:
     """Memory held by ``table``'s buffers, each shared buffer counted once (the constant columns of
-    ``assets.defs.bench.constant_column`` share their index buffer)."""
+    ``assets.per_measurement.constant_column`` share their index buffer)."""
     seen: dict[int, int] = {}
     for column in table.columns:
         for chunk in column.chunks:

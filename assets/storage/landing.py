@@ -9,8 +9,10 @@ import hashlib
 import json
 import os
 import re
+import threading
 import time
-from collections.abc import Collection
+from collections import OrderedDict
+from collections.abc import Callable, Collection
 from pathlib import Path
 
 import polars as pl
@@ -65,10 +67,84 @@ def measurement_dir(landing: Path, key: str) -> tuple[Path, Path]:
     return landing / campaign, landing / campaign / measurement
 
 
+class _ParsedCache:
+    """Parsed TOML files kept while the files are unchanged: every step of a run (and its checks)
+    asks for the same measurement's ``Campaign`` and ``Measurement``, which are parsed and
+    validated once. An entry is served while the folder and its TOML file are the ones parsed
+    (the folder's and the file's inode, size and mtime, and the file's content hash: a file
+    replaced within the same mtime tick with the same size is caught by its content); a refusal
+    (``BenchDataError``) is never kept, so it is raised again each time, as the reader raises
+    it. Bounded (oldest out first); safe to share between the threads of a step."""
+
+    def __init__(self, size: int = 4096) -> None:
+        self._size = size
+        self._lock = threading.Lock()
+        self._entries: OrderedDict[tuple[str, str], tuple[tuple, object]] = OrderedDict()
+
+    @staticmethod
+    def _identity(folder: Path, toml: Path) -> tuple | None:
+        try:
+            d, f = folder.stat(), toml.stat()
+            digest = hashlib.blake2b(toml.read_bytes(), digest_size=16).digest()
+        except OSError:
+            return None
+        return (d.st_ino, d.st_mtime_ns, f.st_ino, f.st_size, f.st_mtime_ns, digest)
+
+    def get(self, kind: str, folder: Path, toml: Path, parse: Callable[[], object]) -> object:
+        stamp = self._identity(folder, toml)
+        slot = (kind, str(folder))
+        if stamp is not None:
+            with self._lock:
+                held = self._entries.get(slot)
+                if held is not None and held[0] == stamp:
+                    self._entries.move_to_end(slot)
+                    return held[1]
+        value = parse()  # a refusal raises here and is not kept
+        if stamp is not None:
+            with self._lock:
+                self._entries[slot] = (stamp, value)
+                self._entries.move_to_end(slot)
+                while len(self._entries) > self._size:
+                    self._entries.popitem(last=False)
+        return value
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+
+
+PARSED = _ParsedCache()
+"""The parsed campaigns and measurements of this process (:func:`load_measurement`)."""
+
+
+def load_campaign(campaign_dir: Path) -> Campaign:
+    """``read_campaign(campaign_dir)``, parsed once while ``campaign.toml`` is unchanged."""
+    campaign_dir = Path(campaign_dir)
+    return PARSED.get(  # type: ignore[return-value]
+        "campaign",
+        campaign_dir,
+        campaign_dir / "campaign.toml",
+        lambda: read_campaign(campaign_dir),
+    )
+
+
 def load_measurement(landing: Path, key: str) -> tuple[Campaign, Measurement]:
+    """The parsed ``campaign.toml`` and ``measurement.toml`` of ``key`` (``read_campaign`` and
+    ``read_measurement``), each parsed once while its file and folder are unchanged: the
+    measurement's folder lists its pressure file and logs, so a file added or removed there
+    (which changes the folder's mtime) parses it again."""
     campaign_dir, mdir = measurement_dir(landing, key)
-    campaign = read_campaign(campaign_dir)
-    return campaign, read_measurement(mdir, campaign)
+    campaign = load_campaign(campaign_dir)
+
+    def parse() -> tuple[Campaign, Measurement]:
+        return campaign, read_measurement(mdir, campaign)
+
+    parsed: tuple[Campaign, Measurement] = PARSED.get(  # type: ignore[assignment]
+        f"measurement:{id(campaign)}", mdir, mdir / "measurement.toml", parse
+    )
+    if parsed[0] is not campaign:  # the campaign was parsed again since
+        parsed = parse()
+    return parsed
 
 
 def _entry_problem(path: Path, what: str) -> str | None:

@@ -24,26 +24,20 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]
 
 
 def _evaluate(check, processed: ProcessedCampaign, keys: list[str], logged: list | None = None):
-    """The check's own function on the given partitions of the processed warehouse, in a
-    stand-in for a batched run's check context (its instance the processed one, read only);
+    """The check (as its asset's step evaluates it) on the given partitions of the processed
+    warehouse, in a stand-in for a batched run's step context (its instance the processed one, read only);
     the per-measurement evaluations it logs are appended to ``logged``."""
     settings = CyclebenchSettings(
         warehouse=str(processed.wh), landing=str(processed.landing), min_cycles=10
     )
-    fn = check.op.compute_fn.decorated_fn
     events = [] if logged is None else logged
     with (
         dg.DagsterInstance.from_config(str(processed.wh / ".dagster")) as instance,
         pytest.MonkeyPatch.context() as patch,
     ):
         patch.setattr(checks, "emit_evaluations", lambda _context, evs: events.extend(evs))
-        context = SimpleNamespace(
-            partition_keys=keys,
-            has_partition_key=False,
-            check_specs=list(check.check_specs),
-            instance=instance,
-        )
-        return fn(context, settings)
+        context = SimpleNamespace(partition_keys=keys, has_partition_key=False, instance=instance)
+        return check(context, settings)
 
 
 def test_checks_with_nothing_to_check_pass_and_say_so(
@@ -61,8 +55,8 @@ def test_checks_with_nothing_to_check_pass_and_say_so(
         (enough_valid_cycles, ["nowhere/never_processed"]),
     ):
         result = _evaluate(check, processed_campaign, run)
-        assert result.passed, check.check_key
-        assert "skipped" in result.metadata, check.check_key
+        assert result.passed, check.name
+        assert "skipped" in result.metadata, check.name
     # with something to check, the same checks judge it (and do not say skipped)
     judged = _evaluate(motored_heat_release_near_zero, processed_campaign, motored)
     assert "skipped" not in judged.metadata

@@ -168,7 +168,7 @@ def test_files_are_readable_by_others_as_the_umask_allows(tmp_path: Path) -> Non
 def _identity_table(n: int, value: float) -> pa.Table:
     import numpy as np
 
-    from assets.defs.bench import constant_column
+    from assets.per_measurement import constant_column
 
     return pa.table(
         {

@@ -1,0 +1,475 @@
+"""The per-measurement framework: how a step over measurement partitions runs, and how its assets
+and checks are declared.
+
+- :func:`per_measurement_asset` builds the Dagster definition of a per-measurement step: its
+  assets (one or several outputs, one dynamic partition per measurement, ``single_run`` backfill,
+  one group) with its checks as ``check_specs``, evaluated in the step itself once the assets
+  are written. The step's function says what one measurement's work is; the factory runs it over
+  the run's partitions (:func:`for_each_measurement`) and evaluates each selected check
+  (:class:`CheckRun`, the opening lines every check shares). A check selected without its assets
+  (the UI's "execute check") judges what is stored.
+- :func:`for_each_measurement` runs the work of every partition of the run, setting aside a
+  measurement that breaks the bench data contract with its reason while the others carry on; a
+  run of a single measurement fails with the reader's message instead.
+- :func:`identity` / :func:`with_identity` / :func:`constant_column`: the columns every
+  per-measurement artefact starts with.
+- :func:`measurement_of` / :func:`uncertainty_of`: the measurement's parsed metadata, read once
+  (:func:`assets.storage.landing.load_measurement` keeps it while its files are unchanged).
+"""
+
+import functools
+import threading
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import dagster as dg
+import numpy as np
+import polars as pl
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from assets.checks import nothing_to_check, other_modes, record_per_measurement, row_keys
+from assets.io_manager import arrow_table_schema
+from assets.partitions import measurement_partitions
+from assets.resources import CyclebenchSettings
+from assets.storage.compaction import COMPACTED, refresh_compacted
+from assets.storage.files import partition_path, read_partition
+from assets.storage.landing import (
+    load_measurement,
+    purge_measurement,
+    read_rejection,
+    record_rejection,
+)
+from pipelines.bench.contract import Campaign, Measurement, fail
+from pipelines.errors import BenchDataError
+from pipelines.exhaust.uncertainty import UncertaintySpec, uncertainty_spec
+
+GROUP = "bench"
+SINGLE_RUN = dg.BackfillPolicy.single_run()
+Work = Callable[[str], dict[str, Any] | None]
+"""One measurement's work: its partition key in, its own figures out (its partition page's
+metadata); None when its upstream artefact is missing (set aside earlier)."""
+
+
+def measurement_of(settings: CyclebenchSettings, key: str) -> tuple[Campaign, Measurement]:
+    """The parsed ``campaign.toml`` and ``measurement.toml`` of ``key`` (parsed once while the
+    files are unchanged: :func:`assets.storage.landing.load_measurement`)."""
+    return load_measurement(settings.landing_path, key)
+
+
+_UNCERTAINTY: dict[int, tuple[Campaign, UncertaintySpec]] = {}
+_UNCERTAINTY_LOCK = threading.Lock()
+
+
+def uncertainty_of(campaign: Campaign) -> UncertaintySpec:
+    """The campaign's ``[uncertainty]`` spec, parsed once per parsed campaign (the parsed
+    campaign is itself kept while its file is unchanged)."""
+    with _UNCERTAINTY_LOCK:
+        held = _UNCERTAINTY.get(id(campaign))
+        if held is not None and held[0] is campaign:
+            return held[1]
+    spec = uncertainty_spec(campaign.raw, campaign.path / "campaign.toml")
+    with _UNCERTAINTY_LOCK:
+        if len(_UNCERTAINTY) > 256:
+            _UNCERTAINTY.clear()
+        _UNCERTAINTY[id(campaign)] = (campaign, spec)  # the campaign held: its id stays its own
+    return spec
+
+
+def identity(measurement: Measurement) -> dict[str, object]:
+    """The columns every per-measurement artefact starts with."""
+    return {
+        "campaign": measurement.campaign,
+        "measurement": measurement.name,
+        "op": measurement.op,
+        "fuel": measurement.fuel if measurement.mode == "fired" else None,
+        "mode": measurement.mode,
+    }
+
+
+@functools.lru_cache(maxsize=8)
+def _zero_indices(n_rows: int) -> pa.Array:
+    """One all-zero index array per table length, shared by that table's constant columns."""
+    return pa.array(np.zeros(n_rows, dtype=np.int32))
+
+
+def constant_column(value: object, n_rows: int) -> pa.Array:
+    """A column holding one value on every row, as a one-entry dictionary: no per-row copy in
+    memory, one dictionary page in Parquet (readers see a plain string or number column)."""
+    if value is None:  # a string label that is unset (the fuel of a motored measurement)
+        return pa.DictionaryArray.from_arrays(
+            pa.nulls(n_rows, pa.int32()), pa.array([], pa.string())
+        )
+    kind = pa.string() if isinstance(value, str) else None
+    return pa.DictionaryArray.from_arrays(_zero_indices(n_rows), pa.array([value], type=kind))
+
+
+def with_identity(
+    frame: pl.DataFrame, measurement: Measurement, constants: dict[str, object] | None = None
+) -> pa.Table:
+    """``frame`` led by the measurement's identity columns (and any per-measurement constants)."""
+    columns = {**identity(measurement), **(constants or {})}
+    table = frame.to_arrow()
+    lead = [constant_column(v, table.num_rows) for v in columns.values()]
+    return pa.Table.from_arrays([*lead, *table.columns], names=[*columns, *table.column_names])
+
+
+def internal_error(
+    settings: CyclebenchSettings, key: str, stage: str, exc: Exception
+) -> BenchDataError:
+    """An exception no rule foresaw, as the rejection ``internal-error`` of that measurement:
+    the file is the one the exception names when it is in the measurement's folder (an
+    ``OSError``), else the measurement folder; the reason holds the exception's type and text
+    (the traceback goes to the run's log). The original exception is kept as the cause."""
+    folder = settings.landing_path / key
+    path: Path = folder
+    named = getattr(exc, "filename", None)
+    if isinstance(named, str | Path) and Path(named).is_relative_to(folder):
+        path = Path(named)
+    text = str(exc)
+    if len(text) > 2000:  # a numba typing error runs to pages; the log keeps all of it
+        text = text[:2000] + " [...]"
+    err = fail(
+        path,
+        "internal-error",
+        f"{type(exc).__name__}: {text} (at {stage}; no rule of the bench data contract foresaw "
+        "this: report it with this message, the run's log holds the traceback)",
+    )
+    err.__cause__ = exc
+    return err
+
+
+def for_each_measurement(
+    context: dg.AssetExecutionContext,
+    settings: CyclebenchSettings,
+    stage: str,
+    work: Callable[[str], dict[str, float] | None],
+) -> dg.MaterializeResult:
+    """Run ``work(key)`` for every partition of this run, setting aside each measurement whose
+    work fails: with its rule when it breaks the contract (``BenchDataError``), as
+    ``internal-error`` with the exception text for any other exception; the others carry on."""
+    keys = list(context.partition_keys)
+    done, set_aside, skipped = [], [], []
+    own: dict[str, dict[str, object]] = {}  # each measurement's own metadata, for its partition
+
+    def attempt(key: str) -> tuple[dict[str, float] | None, BenchDataError | None]:
+        try:
+            return work(key), None
+        except BenchDataError as err:
+            return None, err
+        except Exception as exc:  # one measurement's failure, whatever it is, is its own
+            context.log.error(
+                f"{stage}: unexpected error for {key}:\n" + "".join(traceback.format_exception(exc))
+            )
+            return None, internal_error(settings, key, stage, exc)
+
+    # Measurements are independent: overlap them on the machine's cores (the readers, numba
+    # kernels and Parquet codecs release the GIL for most of their time).
+    workers = max(1, min(settings.measurement_workers, len(keys)))
+    try:
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix=stage) as pool:
+            outcomes = pool.map(attempt, keys)
+            for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
+                if err is None:
+                    (skipped if outcome is None else done).append(key)
+                    own[key] = (
+                        dict(outcome)
+                        if outcome is not None
+                        else {"set_aside": set_aside_earlier(settings.warehouse, key)}
+                    )
+                    if len(keys) > 1 and (i % 5 == 0 or i == len(keys)):
+                        context.log.info(f"{stage}: {i}/{len(keys)} measurements")
+                    continue
+                record_rejection(settings.warehouse, key, stage, err)
+                purged = purge_measurement(settings.warehouse, key)
+                context.log.error(
+                    f"{stage}: set aside {key}: {err}"
+                    + (f" (its partitions of {purged} removed)" if purged else "")
+                )
+                if len(keys) == 1:
+                    raise dg.Failure(
+                        description=f"{key} set aside at {stage}: {err}",
+                        metadata={"rule": err.rule, "file": err.path},
+                    ) from (err.__cause__ if err.rule == "internal-error" else err)
+                set_aside.append(key)
+                own[key] = {"set_aside": f"at {stage}: {err}", "rule": err.rule}
+    finally:
+        # the views read compacted copies of the summary artefacts: bring those this step wrote
+        # up to date for the campaigns touched, also when a single-measurement run fails (a
+        # purge refreshes its own campaign)
+        written = {key.path[-1] for key in context.selected_asset_keys}.intersection(COMPACTED)
+        if written:
+            refresh_compacted(
+                settings.warehouse,
+                campaigns={k.partition("/")[0] for k in keys},
+                artefacts=sorted(written),
+            )
+    add_partition_metadata(context, settings, own)
+    if len(keys) == 1 and skipped:
+        raise dg.Failure(
+            description=f"{keys[0]}: its upstream artefact is missing (set aside "
+            "earlier; see rejected_measurements)"
+        )
+    return dg.MaterializeResult(
+        metadata={
+            "measurements": len(done),
+            "set_aside": dg.MetadataValue.json(set_aside),
+            "skipped_upstream_missing": dg.MetadataValue.json(skipped),
+        }
+    )
+
+
+def set_aside_earlier(warehouse: str, key: str) -> str:
+    """Why a measurement has no upstream partition: its set-aside record, if any."""
+    record = read_rejection(warehouse, key)
+    if record is None:
+        return "upstream artefact missing"
+    return f"earlier, at {record['stage']}: {record['rule']} ({record['file']})"
+
+
+def partition_file_metadata(warehouse: str, asset: str, key: str) -> dict[str, object]:
+    """``dagster/row_count`` and ``dagster/column_schema`` of one written partition, from its
+    Parquet footer ({} when the measurement wrote none, e.g. a fired one in ``motored_tdc``)."""
+    path = partition_path(warehouse, asset, key)
+    try:
+        with path.open("rb") as f:
+            meta = pq.ParquetFile(f).metadata
+    except FileNotFoundError:
+        return {}
+    return {
+        "dagster/row_count": meta.num_rows,
+        "dagster/column_schema": arrow_table_schema(meta.schema.to_arrow_schema()),
+    }
+
+
+def add_partition_metadata(
+    context: dg.AssetExecutionContext,
+    settings: CyclebenchSettings,
+    own: dict[str, dict[str, object]],
+) -> None:
+    """Each measurement's own figures on its own partition page, per asset of the step, beside
+    the run-wide counts: what ``work`` returned (IMEP, CA50, NOx, SR, valid cycles, ...), the
+    rule of a set-aside one, and the written partition's row count and column schema."""
+    add = _partition_metadata_adder(context)
+    for key, values in own.items():
+        for asset_key in context.selected_asset_keys:
+            files = partition_file_metadata(settings.warehouse, asset_key.path[-1], key)
+            add({k: v for k, v in {**values, **files}.items() if _shown(v)}, asset_key, key)
+
+
+def _partition_metadata_adder(
+    context: dg.AssetExecutionContext,
+) -> Callable[[dict[str, object], dg.AssetKey, str], None]:
+    """``context.add_asset_metadata(metadata, asset_key, partition_key)``, the same call without
+    its per-call check that the partition is in the run (which reads every dynamic partition from
+    the instance again: about 10 ms a call, 300 calls for the demo's bench run; the keys here
+    are the run's own). Falls back to the public call where Dagster's internals differ."""
+    step = getattr(context.op_execution_context, "_step_execution_context", None)
+    if step is None or not hasattr(step, "_metadata_accumulator"):
+        return lambda meta, asset_key, key: context.add_asset_metadata(
+            meta, asset_key=asset_key, partition_key=key
+        )
+
+    def add(meta: dict[str, object], asset_key: dg.AssetKey, key: str) -> None:
+        step._metadata_accumulator = step._metadata_accumulator.with_additional_asset_metadata(
+            asset_key=asset_key, partition_key=key, metadata=meta
+        )
+
+    return add
+
+
+def _shown(value: object) -> bool:
+    """Not a NaN (a motored recording has no CA50): Dagster shows no empty figure."""
+    return not (isinstance(value, float) and not np.isfinite(value))
+
+
+def partition_frames(
+    settings: CyclebenchSettings, keys: Sequence[str], asset: str
+) -> list[pl.DataFrame]:
+    """The written partitions of ``asset`` among ``keys`` (set-aside ones are simply absent)."""
+    return [f for k in keys if (f := read_partition(settings.warehouse, asset, k)) is not None]
+
+
+def partition_table(settings: CyclebenchSettings, keys: Sequence[str], asset: str) -> pl.DataFrame:
+    """Those partitions as one frame (empty when none)."""
+    frames = partition_frames(settings, keys, asset)
+    return pl.concat(frames, how="diagonal_relaxed") if frames else pl.DataFrame()
+
+
+# ------------------------------------------------------------------------------ checks
+
+
+@dataclass
+class CheckRun:
+    """What a per-measurement check judges, and the lines every check opens with: the run's
+    partitions, their stored rows, the measurements of the other mode (which pass it, skipped),
+    and the per-measurement record of its evaluations."""
+
+    context: Any
+    """The step's context (``partition_keys``, ``has_partition_key``, ``instance``)."""
+    settings: CyclebenchSettings
+    spec: dg.AssetCheckSpec
+
+    @property
+    def keys(self) -> list[str]:
+        return list(self.context.partition_keys)
+
+    def frames(self, asset: str) -> list[pl.DataFrame]:
+        return partition_frames(self.settings, self.keys, asset)
+
+    def table(self, asset: str) -> pl.DataFrame:
+        return partition_table(self.settings, self.keys, asset)
+
+    def rows_of_mode(
+        self, asset: str, mode: str, *, select: bool = True
+    ) -> tuple[pl.DataFrame, dict[str, str]]:
+        """The stored rows of ``asset`` for the run's ``mode`` ("fired", "motored")
+        measurements (``select=False``: every stored row, for an artefact only that mode
+        writes), and ``{key: why}`` of the measurements of another mode (they pass, skipped)."""
+        rows = self.table(asset)
+        if select and rows.height:
+            rows = rows.filter(pl.col("mode") == mode)
+        return rows, other_modes(self.settings.landing_path, self.keys, row_keys(rows), mode)
+
+    def record(
+        self,
+        results: Sequence[tuple[str, bool, Mapping[str, Any]]],
+        skipped: Mapping[str, str] | None = None,
+    ) -> dict[str, Any]:
+        """:func:`assets.checks.record_per_measurement` for this check."""
+        return record_per_measurement(self.context, results, skipped, spec=self.spec)
+
+    def nothing(
+        self, reason: str, skipped: Mapping[str, str] | None = None, **counts: int
+    ) -> dg.AssetCheckResult:
+        """:func:`assets.checks.nothing_to_check` for this check."""
+        return nothing_to_check(reason, self.context, skipped, spec=self.spec, **counts)
+
+
+@dataclass(frozen=True)
+class Check:
+    """A per-measurement check: its name, the asset it judges and how (``evaluate``)."""
+
+    name: str
+    asset: str
+    description: str
+    evaluate: Callable[[CheckRun], dg.AssetCheckResult]
+    spec: dg.AssetCheckSpec = field(init=False, repr=False)
+    """Its Dagster check spec, partitioned like its asset (so the UI shows each measurement's
+    evaluation on its partition)."""
+
+    def __post_init__(self) -> None:
+        spec = dg.AssetCheckSpec(
+            self.name,
+            asset=self.asset,
+            description=self.description,
+            partitions_def=measurement_partitions,
+        )
+        object.__setattr__(self, "spec", spec)
+
+    def __call__(self, context: Any, settings: CyclebenchSettings) -> dg.AssetCheckResult:
+        """The check's result on the partitions of ``context``, filed under its own key."""
+        r = self.evaluate(CheckRun(context, settings, self.spec))
+        return dg.AssetCheckResult(
+            passed=r.passed,
+            asset_key=self.asset,
+            check_name=self.name,
+            metadata=r.metadata,
+            severity=r.severity,
+            description=r.description,
+        )
+
+
+def check(
+    asset: str, description: str, name: str | None = None
+) -> Callable[[Callable[[CheckRun], dg.AssetCheckResult]], Check]:
+    """Declare a per-measurement check of ``asset`` (named after the function); it is passed to
+    :func:`per_measurement_asset` as one of its step's ``checks``."""
+
+    def declare(evaluate: Callable[[CheckRun], dg.AssetCheckResult]) -> Check:
+        return Check(name or evaluate.__name__, asset, description, evaluate)
+
+    return declare
+
+
+# ------------------------------------------------------------------------------ the factory
+
+
+@dataclass
+class Step:
+    """One run of a per-measurement step, as its function sees it."""
+
+    context: dg.AssetExecutionContext
+    settings: CyclebenchSettings
+    finish: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
+    """Set by the step's function: the run-wide metadata of each asset (by name) once every
+    measurement is done, beside the counts every step reports."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def per_measurement_asset(
+    *,
+    name: str,
+    specs: Sequence[dg.AssetSpec],
+    config: type[dg.Config],
+    checks: Sequence[Check] = (),
+    stage: str | None = None,
+) -> Callable[[Callable[..., Work]], dg.AssetsDefinition]:
+    """The Dagster definition of a per-measurement step ``name`` (its op's name) writing
+    ``specs``, configured by ``config``, with ``checks`` as the check specs of its assets.
+
+    The decorated function ``fn(step: Step, config) -> Work`` returns one measurement's work;
+    :func:`for_each_measurement` runs it over the run's partitions (``stage`` names the step in
+    set-aside records, default: the first asset's name). Then each selected check is evaluated
+    on what was written and yielded as the step's ``AssetCheckResult``. A run that selects some
+    checks without the assets (the UI's "execute check") only evaluates them."""
+    stage = stage or specs[0].key.path[-1]
+    specs = [
+        spec.replace_attributes(group_name=GROUP, partitions_def=measurement_partitions)
+        for spec in specs
+    ]
+
+    def decorate(fn: Callable[..., Work]) -> dg.AssetsDefinition:
+        config_type = config
+
+        def compute(
+            context: dg.AssetExecutionContext,
+            config: config_type,  # type: ignore[valid-type]
+            settings: CyclebenchSettings,
+        ) -> Iterator[dg.MaterializeResult | dg.AssetCheckResult]:
+            selected = context.selected_asset_keys
+            if selected:
+                step = Step(context, settings)
+                result = for_each_measurement(context, settings, stage, fn(step, config))
+                extra = step.finish() if step.finish is not None else {}
+                for spec in specs:
+                    if spec.key in selected:
+                        yield dg.MaterializeResult(
+                            asset_key=spec.key,
+                            metadata={
+                                **(result.metadata or {}),
+                                **extra.get(spec.key.path[-1], {}),
+                            },
+                        )
+            for c in checks:
+                if (
+                    dg.AssetCheckKey(dg.AssetKey(c.asset), c.name)
+                    in context.selected_asset_check_keys
+                ):
+                    yield c(context, settings)
+
+        compute.__name__ = name
+        compute.__doc__ = fn.__doc__
+        return dg.multi_asset(
+            name=name,
+            specs=specs,
+            check_specs=[c.spec for c in checks],
+            backfill_policy=SINGLE_RUN,
+            can_subset=True,
+        )(compute)
+
+    return decorate
