@@ -7,6 +7,7 @@
 - ``resources``: the settings resource (warehouse, landing folder, the steps' knobs);
 - ``environment``: every environment variable cyclebench reads, with its default;
 - ``partitions``: one dynamic partition per bench measurement;
+- ``per_measurement``: the per-measurement framework: one factory for each step's assets and their checks;
 - ``checks``: what the asset checks share;
 - ``figures``: figures as files and as Dagster metadata;
 - ``executors``: the executors of launched runs;

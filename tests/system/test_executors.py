@@ -163,6 +163,7 @@ def test_dask_local_cluster_same_parquet(
         got = _run(lab, "dask", {"CYCLEBENCH_DASK_ADDRESS": cluster.scheduler_address})
         with distributed.Client(cluster) as client:
             # steps really ran on the cluster's workers: they hold the code location's modules
+            # (at least one: the scheduler may hand every step of this short job to one worker)
             loaded = client.run(lambda: "assets.definitions" in sys.modules)
-    assert loaded and all(loaded.values()), loaded
+    assert loaded and any(loaded.values()), loaded
     _assert_same(in_process, got)
