@@ -47,8 +47,9 @@ from pathlib import Path
 import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
+from upath import UPath
 
-from assets.storage.files import local_path, read_artefact, write_parquet_atomic
+from assets.storage.files import local_path, read_artefact, read_parquet, write_parquet_atomic
 
 COMPACTED: tuple[str, ...] = (
     "motored_tdc",
@@ -78,8 +79,9 @@ _CAMPAIGN_PREFIX = "campaign="
 _MEASUREMENT_PREFIX = "measurement="
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9._-]+$")
 
-Manifest = tuple[tuple[str, int, int], ...]
-"""``((path relative to the warehouse root, size, mtime_ns), ...)`` sorted by path."""
+Manifest = tuple[tuple[str, int, int | str], ...]
+"""``((path relative to the warehouse root, size, mtime_ns), ...)`` sorted by path (on an object
+store the version, e.g. the ETag, in place of ``mtime_ns``)."""
 
 
 @dataclass(frozen=True)
@@ -322,9 +324,12 @@ def refresh_compacted(
 
     Call it after writing or removing any measurement file of a compacted artefact, with the
     campaigns touched, e.g. ``refresh_compacted(settings.warehouse, campaigns={"c1"})``. An
-    object-store warehouse (``s3://...``) has no compact files: nothing is done."""
+    object-store warehouse (``s3://...``) gets the same compact files
+    (:func:`refresh_object_store`)."""
     root = local_path(warehouse_root)
-    if root is None or not root.is_dir():
+    if root is None:
+        return refresh_object_store(str(warehouse_root), campaigns, artefacts)
+    if not root.is_dir():
         return []
     with warehouse_lock(root):
         return refresh_compacted_unlocked(root, campaigns, artefacts)
@@ -347,8 +352,11 @@ def view_files(root: Path, artefact: str) -> str | None:
 def read_compacted(warehouse: str, artefact: str) -> pl.DataFrame | None:
     """Every row of ``artefact`` (None if it has none), as
     :func:`assets.storage.files.read_artefact` gives it, but for a compacted artefact of a local
-    warehouse from its compact files (refreshed first): one or tens of files, not thousands."""
+    warehouse from its compact files (refreshed first): one or tens of files, not thousands (on
+    an object store too: :func:`refresh_object_store`)."""
     root = local_path(warehouse)
+    if root is None and artefact in COMPACTED:
+        return _read_store_compacted(str(warehouse), artefact)
     if artefact not in COMPACTED or root is None or not _real_dir(root / artefact):
         return read_artefact(warehouse, artefact)
     refresh_compacted(root, artefacts=(artefact,))
@@ -365,3 +373,222 @@ def _lstat_mode(path: Path) -> int:
         return os.lstat(path).st_mode
     except OSError:
         return 0
+
+
+# --- a warehouse on an object store -------------------------------------------------------------
+#
+# The same compact files, the same names and the same manifest key, kept by the same rule (a
+# compact file is rewritten when its manifest differs from a listing of its sources), but the
+# listing is the store's (one LIST per 1,000 keys) and a file's version is its ETag (or what the
+# filesystem gives instead: a generation, a modification time), not an mtime. There is no lock: a
+# compact file is one PUT, so a reader sees the old or the new one; two refreshes at once may
+# leave the older result last, which the next refresh sees (its manifest no longer matches) and
+# rewrites.
+
+StoreEntry = tuple[int, str, float]
+"""``(size, version, modified as POSIX seconds)`` of one object (0.0 when the store gives none)."""
+Listing = dict[str, StoreEntry]
+"""An object-store warehouse's objects by path relative to its root."""
+
+_store_manifests: dict[tuple[str, int, str], Manifest | None] = {}
+
+
+def _version(info: dict) -> str:
+    for key in ("ETag", "etag", "generation", "md5Hash", "mtime", "LastModified", "updated"):
+        if info.get(key):
+            return str(info[key])
+    return ""
+
+
+def _modified(info: dict) -> float:
+    for key in ("LastModified", "mtime", "updated", "created"):
+        stamp = info.get(key)
+        if hasattr(stamp, "timestamp"):
+            return float(stamp.timestamp())
+        if isinstance(stamp, int | float):
+            return float(stamp)
+    return 0.0
+
+
+def object_listing(uri: str, folders: Iterable[str] = ("",)) -> Listing:
+    """The objects under ``folders`` (relative to warehouse ``uri``; ``""`` is all of it), listed
+    afresh (the filesystem's cached listing dropped: another process may have written since)."""
+    base = UPath(uri)
+    fs, prefix = base.fs, base.path.rstrip("/")
+    fs.invalidate_cache(prefix)
+    out: Listing = {}
+    for folder in folders:
+        where = f"{prefix}/{folder}".rstrip("/")
+        for key, info in fs.find(where, detail=True).items():
+            if info.get("type", "file") == "file":
+                relative = str(key)[len(prefix) :].strip("/")
+                out[relative] = (int(info.get("size") or 0), _version(info), _modified(info))
+    return out
+
+
+def _store_sources(listing: Listing, artefact: str) -> dict[str, Manifest]:
+    """Per campaign, its measurement files of ``artefact`` as listed, sorted by path."""
+    out: dict[str, list[tuple[str, int, str]]] = {}
+    for relative, (size, version, _) in listing.items():
+        parts = relative.split("/")
+        if (
+            len(parts) == 4
+            and parts[0] == artefact
+            and parts[1].startswith(_CAMPAIGN_PREFIX)
+            and parts[2].startswith(_MEASUREMENT_PREFIX)
+            and parts[3] == MEASUREMENT_FILE
+        ):
+            out.setdefault(parts[1][len(_CAMPAIGN_PREFIX) :], []).append((relative, size, version))
+    return {campaign: tuple(sorted(files)) for campaign, files in out.items()}
+
+
+def _store_compacts(listing: Listing, artefact: str) -> dict[str, str]:
+    """Campaign -> path of its compact file of ``artefact``, as listed."""
+    out = {}
+    for relative in listing:
+        parts = relative.split("/")
+        if (
+            len(parts) == 3
+            and parts[0] == artefact
+            and parts[1].startswith(_CAMPAIGN_PREFIX)
+            and parts[2] == COMPACT_FILE
+        ):
+            out[parts[1][len(_CAMPAIGN_PREFIX) :]] = relative
+    return out
+
+
+def _store_manifest(base: UPath, relative: str, entry: StoreEntry) -> Manifest | None:
+    """The manifest of the compact object ``relative`` (its Parquet footer), cached per process
+    by (path, size, version)."""
+    key = (f"{base.path.rstrip('/')}/{relative}", entry[0], entry[1])
+    with _cache_lock:
+        if key in _store_manifests:
+            return _store_manifests[key]
+    manifest: Manifest | None
+    try:
+        with (base / relative).open("rb") as fh:
+            meta = pq.read_metadata(fh).metadata or {}
+        manifest = tuple((str(p), int(s), str(t)) for p, s, t in json.loads(meta[MANIFEST_KEY]))
+    except (OSError, KeyError, ValueError, TypeError, pa.ArrowException):
+        manifest = None
+    with _cache_lock:
+        _store_manifests[key] = manifest
+    return manifest
+
+
+def _store_stale(base: UPath, listing: Listing, relative: str, sources: Manifest) -> bool:
+    if not sources:
+        return relative in listing
+    entry = listing.get(relative)
+    return entry is None or _store_manifest(base, relative, entry) != sources
+
+
+def _write_store_compact(
+    base: UPath, listing: Listing, relative: str, sources: Manifest, artefact: str, campaign: str
+) -> CompactionChange:
+    """Write the compact object ``relative`` from the objects of ``sources`` (fetched at once), or
+    remove it when there are none; ``listing`` is brought up to date for it."""
+    target = base / relative
+    fs, prefix = base.fs, base.path.rstrip("/")
+    blobs = fs.cat([f"{prefix}/{p}" for p, _, _ in sources], on_error="omit") if sources else {}
+    tables, manifest = [], []
+    for entry in sources:
+        data = blobs.get(f"{prefix}/{entry[0]}")
+        if isinstance(data, bytes):  # the listed version or a newer one (the next refresh sees)
+            tables.append(pq.read_table(pa.BufferReader(data)).replace_schema_metadata(None))
+            manifest.append(entry)
+    if not tables:
+        if relative in listing:
+            target.unlink(missing_ok=True)
+            listing.pop(relative, None)
+        return CompactionChange(artefact, campaign, target, "removed", 0, 0)
+    table = compact_table(tables)
+    table = table.replace_schema_metadata({MANIFEST_KEY: json.dumps(manifest).encode()})
+    write_parquet_atomic(table, target)
+    info = fs.info(f"{prefix}/{relative}")
+    listing[relative] = (int(info.get("size") or 0), _version(info), _modified(info))
+    with _cache_lock:  # the next refresh in this process need not read the footer back
+        _store_manifests[(f"{prefix}/{relative}", *listing[relative][:2])] = tuple(manifest)
+    return CompactionChange(artefact, campaign, target, "written", len(manifest), table.num_rows)
+
+
+def refresh_object_store(
+    uri: str,
+    campaigns: Iterable[str] | None = None,
+    artefacts: Iterable[str] = COMPACTED,
+    listing: Listing | None = None,
+) -> list[CompactionChange]:
+    """:func:`refresh_compacted` for an object-store warehouse ``uri``: the compact files of
+    ``campaigns`` (every campaign listed when None) brought up to date, then the merged files.
+    ``listing``: the warehouse's objects as listed a moment ago (it must cover ``artefacts``), kept
+    up to date with what is written or removed; listed here when None."""
+    base = UPath(uri)
+    artefacts = [a for a in artefacts if a in COMPACTED]
+    wanted = None if campaigns is None else sorted({c for c in campaigns if safe_campaign(c)})
+    if listing is None:
+        if wanted is None:
+            listing = object_listing(uri, artefacts)
+        else:  # the campaigns touched; a merged artefact's compact files of every campaign
+            folders = [a for a in artefacts if a in MERGED]
+            folders += [
+                f"{a}/{_CAMPAIGN_PREFIX}{c}" for a in artefacts if a not in MERGED for c in wanted
+            ]
+            listing = object_listing(uri, folders)
+    jobs = []
+    for artefact in artefacts:
+        sources = _store_sources(listing, artefact)
+        compacts = _store_compacts(listing, artefact)
+        for campaign in sorted(set(sources) | set(compacts)):
+            if wanted is not None and campaign not in wanted:
+                continue
+            relative = f"{artefact}/{_CAMPAIGN_PREFIX}{campaign}/{COMPACT_FILE}"
+            if _store_stale(base, listing, relative, sources.get(campaign, ())):
+                jobs.append((relative, sources.get(campaign, ()), artefact, campaign))
+    workers = max(1, min(COMPACTION_WORKERS, len(jobs)))
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="compaction") as pool:
+        changes = list(pool.map(lambda job: _write_store_compact(base, listing, *job), jobs))
+    for artefact in artefacts:
+        if artefact not in MERGED:
+            continue
+        compacts = _store_compacts(listing, artefact)
+        sources = tuple(sorted((p, listing[p][0], listing[p][1]) for p in compacts.values()))
+        relative = f"{artefact}/{MERGED_FILE}"
+        if _store_stale(base, listing, relative, sources):
+            changes.append(_write_store_compact(base, listing, relative, sources, artefact, ""))
+    return changes
+
+
+def store_view_files(listing: Listing, artefact: str) -> str | None:
+    """:func:`view_files` for an object-store warehouse, relative to its root, from a listing
+    alone (no object read): the merged file, else the campaigns' compact files, when they cover
+    every campaign of the artefact's measurement files and none of those is newer than its
+    compact file (a measurement written since the last refresh); else None (the view then reads
+    the measurement files)."""
+    if artefact not in COMPACTED:
+        return None
+    sources, compacts = _store_sources(listing, artefact), _store_compacts(listing, artefact)
+    if not compacts or set(compacts) != set(sources):
+        return None
+    for campaign, files in sources.items():
+        if max(listing[p][2] for p, _, _ in files) > listing[compacts[campaign]][2]:
+            return None
+    merged = f"{artefact}/{MERGED_FILE}"
+    if artefact in MERGED and merged in listing:
+        if listing[merged][2] >= max(listing[p][2] for p in compacts.values()):
+            return merged
+    return f"{artefact}/{_CAMPAIGN_PREFIX}*/{COMPACT_FILE}"
+
+
+def _read_store_compacted(uri: str, artefact: str) -> pl.DataFrame | None:
+    """:func:`read_compacted` on an object store."""
+    listing = object_listing(uri, (artefact,))
+    refresh_object_store(uri, artefacts=(artefact,), listing=listing)
+    files = store_view_files(listing, artefact)
+    if files is None:
+        return read_artefact(uri, artefact)
+    base = UPath(uri)
+    if files.endswith(MERGED_FILE):
+        return read_parquet(base / files)
+    compacts = _store_compacts(listing, artefact)
+    frames = [read_parquet(base / compacts[c]) for c in sorted(compacts, key=lambda c: c + "/")]
+    return pl.concat(frames, how="diagonal_relaxed") if frames else None

@@ -223,43 +223,49 @@ def _create(
 # --- a warehouse on an object store -------------------------------------------------------------
 
 
-def object_store_sources(uri: str) -> list[tuple[str, str, str]]:
+def object_store_sources(
+    uri: str, listing: compaction.Listing | None = None
+) -> list[tuple[str, str, str]]:
     """(name, ``read_parquet`` expression, folder) of every artefact folder under object-store
-    warehouse ``uri`` that holds a committed ``data.parquet`` (one listing of the prefix)."""
+    warehouse ``uri`` that holds a committed ``data.parquet`` (one listing of the prefix, or
+    ``listing``): a compacted artefact's view reads its compact files when the listing shows them
+    up to date (:func:`assets.storage.compaction.store_view_files`), as a local warehouse's does."""
+    listing = compaction.object_listing(uri) if listing is None else listing
     base = UPath(uri)
-    fs, prefix = base.fs, base.path.rstrip("/")
-    protocol = uri.split("://", 1)[0]
+    folder = f"{uri.split('://', 1)[0]}://{base.path.rstrip('/')}"
     names = set()
-    for key in fs.find(prefix):
-        parts = str(key)[len(prefix) :].strip("/").split("/")
+    for relative in listing:
+        parts = relative.split("/")
         if len(parts) >= 2 and parts[-1] == "data.parquet" and _IDENTIFIER.match(parts[0]):
             names.add(parts[0])
-    folder = f"{protocol}://{prefix}"
-    return [
-        (
-            name,
-            f"read_parquet({sql_literal(f'{folder}/{name}/**/data.parquet')}, "
-            "union_by_name = true, hive_partitioning = false)",
-            f"{folder}/{name}/",
+    out = []
+    for name in sorted(names):
+        files = compaction.store_view_files(listing, name) or f"{name}/**/data.parquet"
+        source = (
+            f"read_parquet({sql_literal(f'{folder}/{files}')}, "
+            "union_by_name = true, hive_partitioning = false)"
         )
-        for name in sorted(names)
-    ]
+        out.append((name, source, f"{folder}/{name}/"))
+    return out
 
 
 def connect_object_store(
     uri: str, sql_dir: Path = SQL_DIR, report: dict[str, list[str]] | None = None,
     statements: list[str] | None = None, *, read_only: bool = True,
+    listing: compaction.Listing | None = None,
 ) -> duckdb.DuckDBPyConnection:  # fmt: skip
     """An in-memory DuckDB connection with the views of object-store warehouse ``uri``
     (``s3://bucket/prefix``): the warehouse's own fsspec filesystem (the one the IO manager
     writes with, credentials and endpoint from the environment) registered with DuckDB
     (``register_filesystem``), so no DuckDB extension (httpfs) is needed. ``read_only``: file
-    access limited to the warehouse prefix, configuration locked (as for a local warehouse)."""
+    access limited to the warehouse prefix, configuration locked (as for a local warehouse).
+    ``listing``: the warehouse's objects (:func:`assets.storage.compaction.object_listing`), listed
+    here when None."""
     base = UPath(uri)
     folder = f"{uri.split('://', 1)[0]}://{base.path.rstrip('/')}/"
     con = duckdb.connect(":memory:")
     con.register_filesystem(base.fs)
-    _create(con, object_store_sources(uri), sql_dir, report, statements)
+    _create(con, object_store_sources(uri, listing), sql_dir, report, statements)
     if read_only:
         con.execute(f"SET allowed_directories = [{sql_literal(folder)}]")
         con.execute("SET enable_external_access = false")
@@ -268,12 +274,16 @@ def connect_object_store(
 
 
 def rebuild_object_store_views(uri: str, sql_dir: Path = SQL_DIR) -> dict[str, list[str]]:
-    """The views of an object-store warehouse, checked by building them, written as
-    ``<uri>/views.sql`` (DuckDB cannot write its database file to an object store; any DuckDB
-    with the bucket's filesystem, or ``cyclebench sql --warehouse s3://...``, has them)."""
+    """The compact files of an object-store warehouse refreshed
+    (:func:`assets.storage.compaction.refresh_object_store`, every campaign), then its views,
+    checked by building them, written as ``<uri>/views.sql`` (DuckDB cannot write its database
+    file to an object store; any DuckDB with the bucket's filesystem, or ``cyclebench sql
+    --warehouse s3://...``, has them). One listing of the warehouse serves both."""
     report: dict[str, list[str]] = {"artefacts": [], "questions": [], "skipped": []}
     statements: list[str] = []
-    con = connect_object_store(uri, sql_dir, report, statements, read_only=False)
+    listing = compaction.object_listing(uri)
+    compaction.refresh_object_store(uri, listing=listing)
+    con = connect_object_store(uri, sql_dir, report, statements, read_only=False, listing=listing)
     con.close()
     write_bytes_atomic(UPath(uri) / VIEWS_SQL, views_script(uri.rstrip("/"), statements).encode())
     return report
