@@ -28,6 +28,11 @@ Compact files are written atomically (:func:`assets.storage.files.write_parquet_
 warehouse lock: a reader sees the old compact file or the new one. Symbolic links are never
 followed below the warehouse root (neither artefact, campaign or measurement folders nor files),
 and campaign names given by the caller that could make a path of their own are ignored.
+
+An object-store warehouse (``s3://bucket/prefix``) gets the same compact and merged files, kept by
+the same rule (:func:`refresh_object_store`): the store's listing in place of ``lstat``, a file's
+ETag in place of its mtime, the sources fetched at once, and no lock (each compact file is one
+PUT; a refresh that lost a race is rewritten by the next, whose manifest comparison sees it).
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path
 
 import polars as pl
@@ -90,7 +96,7 @@ class CompactionChange:
 
     artefact: str
     campaign: str
-    path: Path
+    path: Path | UPath
     action: str
     files: int
     rows: int
@@ -403,8 +409,8 @@ def _version(info: dict) -> str:
 def _modified(info: dict) -> float:
     for key in ("LastModified", "mtime", "updated", "created"):
         stamp = info.get(key)
-        if hasattr(stamp, "timestamp"):
-            return float(stamp.timestamp())
+        if isinstance(stamp, datetime):
+            return stamp.timestamp()
         if isinstance(stamp, int | float):
             return float(stamp)
     return 0.0
@@ -419,7 +425,8 @@ def object_listing(uri: str, folders: Iterable[str] = ("",)) -> Listing:
     out: Listing = {}
     for folder in folders:
         where = f"{prefix}/{folder}".rstrip("/")
-        for key, info in fs.find(where, detail=True).items():
+        found: dict[str, dict] = fs.find(where, detail=True)  # type: ignore[assignment]
+        for key, info in found.items():
             if info.get("type", "file") == "file":
                 relative = str(key)[len(prefix) :].strip("/")
                 out[relative] = (int(info.get("size") or 0), _version(info), _modified(info))
@@ -490,7 +497,9 @@ def _write_store_compact(
     remove it when there are none; ``listing`` is brought up to date for it."""
     target = base / relative
     fs, prefix = base.fs, base.path.rstrip("/")
-    blobs = fs.cat([f"{prefix}/{p}" for p, _, _ in sources], on_error="omit") if sources else {}
+    blobs: dict[str, bytes] = (
+        fs.cat([f"{prefix}/{p}" for p, _, _ in sources], on_error="omit") if sources else {}  # type: ignore[assignment]
+    )
     tables, manifest = [], []
     for entry in sources:
         data = blobs.get(f"{prefix}/{entry[0]}")

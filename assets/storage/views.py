@@ -16,6 +16,10 @@ too; every statement that built it is also written to ``<warehouse>/views.sql`` 
 which any DuckDB can run to make the same views in a database of its own. Each view carries a
 comment (``COMMENT ON VIEW``; ``duckdb_views().comment``): the question of a ``sql/`` file, or the
 artefact it reads, and what the fuel labels mean (:data:`FUEL_LABELS`).
+
+An object-store warehouse gets the same views in an in-memory database over the bucket's files,
+through the warehouse's fsspec filesystem registered with DuckDB (:func:`connect_object_store`),
+the compacted artefacts' views over their compact files there too.
 """
 
 from __future__ import annotations

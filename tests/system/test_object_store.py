@@ -1,28 +1,34 @@
 """The warehouse on an object store: ``CYCLEBENCH_WAREHOUSE=s3://bucket/wh`` against a local
-S3-compatible server (moto's server mode on 127.0.0.1, a free port, fake credentials). The cycle
-half (``drive_cycle_job``: the UPath IO manager) and one motored measurement of ``bench_job``
-(the per-measurement writer) run through ``dagster job execute``; what lands in the bucket must
-equal, frame for frame, the same jobs run into a local folder.
+S3-compatible server (moto's server mode, ``python -m moto.server``, a process of its own on
+127.0.0.1 at a free port, fake credentials given to s3fs, Polars and DuckDB through the usual
+``AWS_*`` variables). The cycle half (``drive_cycle_job``: the UPath IO manager), the small
+campaign's three measurements in one ``bench_job`` run (the per-measurement writer) and
+``cross_fuel_job`` (the cross-fuel tables and ``campaign_report``) run through ``dagster job
+execute``; the motored measurement and the cycle half also run into a local folder, and what lands
+in the bucket must equal it, frame for frame.
 
-The DuckDB views of an object-store warehouse (issue 16): built in memory over the bucket with
-the warehouse's own fsspec filesystem registered with DuckDB (no httpfs extension, which is
-downloaded at run time and not reachable here), written as ``<warehouse>/views.sql``, and
-queried read-only by ``cyclebench sql --warehouse s3://...``. Polars reads the Parquet from S3
-natively, as this test does to compare."""
+The DuckDB views of an object-store warehouse: built in memory over the bucket with the
+warehouse's own fsspec filesystem registered with DuckDB (no httpfs extension, which is
+downloaded at run time and not reachable here), written as ``<warehouse>/views.sql``, and queried
+read-only by ``cyclebench sql --warehouse s3://...``; the summary artefacts' views read their
+compact files in the bucket (``all_campaigns.parquet``, ``campaign=*/campaign.parquet``), as a
+local warehouse's do. Polars reads the Parquet from S3 natively, as this test does to compare."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import polars as pl
 import pytest
-from campaigns import SMALL_N_CYCLES, Campaign, register_campaign
+from campaigns import CAMPAIGN, SMALL_N_CYCLES, Campaign, register_campaign
 from polars.testing import assert_frame_equal
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("object_store")]
@@ -39,14 +45,31 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _wait_for(port: int, server: subprocess.Popen, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise RuntimeError(f"moto.server exited with {server.returncode}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+            return
+        except OSError:
+            time.sleep(0.1)
+    raise TimeoutError(f"moto.server did not listen on 127.0.0.1:{port} in {timeout_s:.0f} s")
+
+
 @pytest.fixture(scope="module")
 def s3() -> Iterator[dict[str, str]]:
-    moto_server = pytest.importorskip("moto.server")
+    """moto's S3 server as a process of its own (``python -m moto.server``), one bucket."""
+    pytest.importorskip("moto.server")
     import boto3
 
     port = _free_port()
-    server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=port, verbose=False)
-    server.start()
+    server = subprocess.Popen(
+        [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     env = {
         "AWS_ACCESS_KEY_ID": "testing",
         "AWS_SECRET_ACCESS_KEY": "testing",
@@ -54,6 +77,7 @@ def s3() -> Iterator[dict[str, str]]:
         "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}",
     }
     try:
+        _wait_for(port, server)
         client = boto3.client(
             "s3",
             endpoint_url=env["AWS_ENDPOINT_URL"],
@@ -64,7 +88,12 @@ def s3() -> Iterator[dict[str, str]]:
         client.create_bucket(Bucket=BUCKET)
         yield env
     finally:
-        server.stop()
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
 
 
 def _job(job: str, warehouse: str, landing: Path, extra: dict[str, str], tags: dict | None = None):
@@ -98,19 +127,26 @@ def runs(
     s3: dict[str, str], tmp_path_factory: pytest.TempPathFactory, small_campaign: Campaign
 ) -> dict:
     """The shared small campaign (tests/conftest.py), read-only, registered in an instance of
-    this module's own; its motored measurement runs into the bucket and into a local folder."""
+    this module's own: all of it into the bucket (the three measurements in one bench run, then
+    the cross-fuel tables and the report), the cycle half and the motored measurement into a
+    local folder too."""
     root = tmp_path_factory.mktemp("object_store")
     landing, home = small_campaign.landing, root / "dagster_home"
     keys = register_campaign(home, landing)
     motored = next(k for k in keys if "motored" in k)
-    tags = {"dagster/partition": motored}
     remote = f"s3://{BUCKET}/wh"
     local = root / "wh_local"
-    for warehouse in (str(local), remote):
-        extra = {**s3, "DAGSTER_HOME": str(home)}
-        _job("drive_cycle_job", warehouse, landing, extra)
-        _job("bench_job", warehouse, landing, extra, tags)
-    return {"local": local, "remote": remote, "motored": motored}
+    extra = {**s3, "DAGSTER_HOME": str(home)}
+    _job("drive_cycle_job", str(local), landing, extra)
+    _job("bench_job", str(local), landing, extra, {"dagster/partition": motored})
+    batch = {
+        "dagster/asset_partition_range_start": keys[0],
+        "dagster/asset_partition_range_end": keys[-1],
+    }
+    _job("drive_cycle_job", remote, landing, extra)
+    _job("bench_job", remote, landing, extra, batch)
+    _job("cross_fuel_job", remote, landing, extra)
+    return {"local": local, "remote": remote, "motored": motored, "keys": keys, "cwd": REPO}
 
 
 def _remote_frame(runs: dict, s3: dict[str, str], asset: str, partition: str | None = None):
@@ -139,7 +175,8 @@ def test_figures_written_to_the_bucket(runs: dict, s3: dict[str, str]) -> None:
     )
     local = sorted(p.name for p in (runs["local"] / "figures").glob("*.png"))
     remote = sorted(Path(p).name for p in fs.glob(f"{BUCKET}/wh/figures/*.png"))
-    assert local and remote == local
+    # the bucket has the cross-fuel run's figures too, named after the campaign
+    assert local and [n for n in remote if not n.startswith(CAMPAIGN)] == local
     png = fs.cat(f"{BUCKET}/wh/figures/{local[0]}")
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -220,3 +257,142 @@ def test_duckdb_views_over_the_bucket(
         cwd=REPO, env={**env, **s3}, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert cli.returncode == 0 and cli.stdout.split() == ["n", "1"], cli.stderr
+
+
+def _fs(s3: dict[str, str]):
+    import s3fs
+
+    return s3fs.S3FileSystem(
+        key=s3["AWS_ACCESS_KEY_ID"],
+        secret=s3["AWS_SECRET_ACCESS_KEY"],
+        endpoint_url=s3["AWS_ENDPOINT_URL"],
+        skip_instance_cache=True,
+    )
+
+
+def test_campaign_report_in_the_bucket(runs: dict, s3: dict[str, str]) -> None:
+    """``campaign_report`` on the s3:// warehouse writes its Markdown, HTML and every figure it
+    links into the bucket (nothing into a local folder named after the URI)."""
+    fs = _fs(s3)
+    folder = f"{BUCKET}/wh/reports/{CAMPAIGN}"
+    md = fs.cat(f"{folder}/report.md").decode()
+    html = fs.cat(f"{folder}/report.html").decode()
+    assert md.startswith(f"# Campaign report: {CAMPAIGN}") and "<h1" in html
+    assert "DF70" in md  # the fired measurements are in it, not only the motored one
+    linked = set(re.findall(r"\]\(([A-Za-z0-9._-]+\.png)\)", md))
+    in_bucket = {Path(p).name for p in fs.ls(folder)}
+    assert linked and linked <= in_bucket and "figures-manifest.json" in in_bucket
+    assert all(fs.cat(f"{folder}/{name}")[:8] == b"\x89PNG\r\n\x1a\n" for name in linked)
+    rows = _remote_frame(runs, s3, "campaign_report")
+    assert rows["report_path"].to_list() == [f"{runs['remote']}/reports/{CAMPAIGN}/report.md"]
+    assert not (runs["cwd"] / "s3:").exists()
+
+
+def test_views_read_the_compacted_files(
+    runs: dict, s3: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The bucket's views (``views.sql``, written by the report's views rebuild) name the compact
+    files of the summary artefacts; DuckDB opens those and no measurement file of theirs to
+    answer the cross-fuel questions; and the views' rows are the measurement files' rows."""
+    import duckdb
+    import s3fs
+
+    from assets.storage import compaction
+
+    for k, v in s3.items():
+        monkeypatch.setenv(k, v)
+    fs = _fs(s3)
+    script = fs.cat(f"{BUCKET}/wh/views.sql").decode()
+    remote = runs["remote"]
+    for artefact in compaction.COMPACTED:
+        files = (
+            f"{artefact}/{compaction.MERGED_FILE}"
+            if artefact in compaction.MERGED
+            else f"{artefact}/campaign=*/{compaction.COMPACT_FILE}"
+        )
+        assert f"read_parquet('{remote}/{files}'" in script, artefact
+        assert f"'{remote}/{artefact}/**/data.parquet'" not in script, artefact
+
+    opened: list[str] = []
+
+    class Counting(s3fs.S3FileSystem):
+        def _open(self, path, *args, **kwargs):  # type: ignore[no-untyped-def]
+            opened.append(str(path))
+            return super()._open(path, *args, **kwargs)
+
+    con = duckdb.connect(":memory:")
+    con.register_filesystem(
+        Counting(
+            key="testing",
+            secret="testing",
+            endpoint_url=s3["AWS_ENDPOINT_URL"],
+            skip_instance_cache=True,
+        )
+    )
+    con.execute(script)
+    try:
+        opened.clear()
+        for question in ("emissions_by_op_and_fuel", "change_vs_df100", "substitution_ratio_table"):
+            assert con.sql(f"SELECT * FROM {question}").fetchall(), question
+        relative = [p.split(f"{BUCKET}/wh/", 1)[1] for p in opened]
+        read = {r.split("/")[0]: r for r in relative if r.split("/")[0] in compaction.COMPACTED}
+        assert read, relative
+        assert all(
+            r.endswith((compaction.MERGED_FILE, compaction.COMPACT_FILE)) for r in read.values()
+        )
+        assert not [r for r in relative if "measurement=" in r and r.split("/")[0] in read]
+        for artefact in compaction.COMPACTED:
+            keys = sorted(fs.glob(f"{BUCKET}/wh/{artefact}/campaign=*/measurement=*/data.parquet"))
+            direct = pl.concat([pl.read_parquet(fs.cat(k)) for k in keys], how="diagonal_relaxed")
+            assert_frame_equal(
+                con.sql(f"SELECT * FROM {artefact}").pl(), direct, check_dtypes=False
+            )
+    finally:
+        con.close()
+
+
+def test_compaction_on_the_bucket_follows_its_measurements(
+    runs: dict, s3: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``refresh_compacted`` on an s3:// warehouse writes the compact and merged files once,
+    does nothing while nothing changes (also in a fresh process: the manifests read back from the
+    files' footers), follows a new campaign and removes the files when the measurements go."""
+    from assets.storage import compaction
+
+    for k, v in s3.items():
+        monkeypatch.setenv(k, v)
+    fs = _fs(s3)
+    wh = f"s3://{BUCKET}/compaction-test"
+    sources = sorted(fs.glob(f"{BUCKET}/wh/emissions/campaign=*/measurement=*/data.parquet"))
+    assert len(sources) == 2
+    for key in sources:
+        fs.copy(key, key.replace(f"{BUCKET}/wh/", f"{BUCKET}/compaction-test/"))
+
+    first = compaction.refresh_compacted(wh)
+    assert [(c.campaign, c.action, c.files, c.rows) for c in first] == [
+        (CAMPAIGN, "written", 2, 2),
+        ("", "written", 1, 2),
+    ]
+    assert compaction.refresh_compacted(wh) == []
+    compaction._store_manifests.clear()  # as a new process: the footers read back
+    assert compaction.refresh_compacted(wh) == []
+    listing = compaction.object_listing(wh)
+    assert compaction.store_view_files(listing, "emissions") == "emissions/all_campaigns.parquet"
+
+    fs.copy(
+        sources[0], f"{BUCKET}/compaction-test/emissions/campaign=other/measurement=m/data.parquet"
+    )
+    # a campaign without its compact file yet: the view reads the measurement files
+    assert compaction.store_view_files(compaction.object_listing(wh), "emissions") is None
+    again = compaction.refresh_compacted(wh, campaigns={"other"})
+    assert [(c.campaign, c.action, c.files) for c in again] == [
+        ("other", "written", 1),
+        ("", "written", 2),
+    ]
+    frame = compaction.read_compacted(wh, "emissions")
+    assert frame is not None and frame.height == 3
+
+    fs.rm([k for k in fs.find(f"{BUCKET}/compaction-test") if k.endswith("/data.parquet")])
+    gone = compaction.refresh_compacted(wh)
+    assert {c.action for c in gone} == {"removed"} and len(gone) == 3
+    assert fs.find(f"{BUCKET}/compaction-test") == []
