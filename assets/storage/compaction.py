@@ -381,15 +381,7 @@ def _lstat_mode(path: Path) -> int:
         return 0
 
 
-# --- a warehouse on an object store -------------------------------------------------------------
-#
-# The same compact files, the same names and the same manifest key, kept by the same rule (a
-# compact file is rewritten when its manifest differs from a listing of its sources), but the
-# listing is the store's (one LIST per 1,000 keys) and a file's version is its ETag (or what the
-# filesystem gives instead: a generation, a modification time), not an mtime. There is no lock: a
-# compact file is one PUT, so a reader sees the old or the new one; two refreshes at once may
-# leave the older result last, which the next refresh sees (its manifest no longer matches) and
-# rewrites.
+# --- a warehouse on an object store (the module docstring's last paragraph) ----------------------
 
 StoreEntry = tuple[int, str, float]
 """``(size, version, modified as POSIX seconds)`` of one object (0.0 when the store gives none)."""
