@@ -3,9 +3,9 @@ S3-compatible server (moto's server mode, ``python -m moto.server``, a process o
 127.0.0.1 at a free port, fake credentials given to s3fs, Polars and DuckDB through the usual
 ``AWS_*`` variables). The cycle half (``drive_cycle_job``: the UPath IO manager), the small
 campaign's three measurements in one ``bench_job`` run (the per-measurement writer) and
-``cross_fuel_job`` (the cross-fuel tables and ``campaign_report``) run through ``dagster job
-execute``; the motored measurement and the cycle half also run into a local folder, and what lands
-in the bucket must equal it, frame for frame.
+``cross_fuel_job`` (the cross-fuel tables and ``campaign_report``) run into the bucket in one
+process; the cycle half and the motored measurement also run into a local folder through
+``dagster job execute``, and what lands in the bucket must equal it, frame for frame.
 
 The DuckDB views of an object-store warehouse: built in memory over the bucket with the
 warehouse's own fsspec filesystem registered with DuckDB (no httpfs extension, which is
@@ -96,7 +96,7 @@ def s3() -> Iterator[dict[str, str]]:
             server.wait()
 
 
-def _job(job: str, warehouse: str, landing: Path, extra: dict[str, str], tags: dict | None = None):
+def _env(warehouse: str, landing: Path, extra: dict[str, str]) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
     env.update(
         CYCLEBENCH_WAREHOUSE=warehouse,
@@ -105,10 +105,38 @@ def _job(job: str, warehouse: str, landing: Path, extra: dict[str, str], tags: d
         PYTHONPATH=str(REPO),
         **extra,
     )
+    return env
+
+
+def _job(job: str, warehouse: str, landing: Path, extra: dict[str, str], tags: dict | None = None):
     cmd = [sys.executable, "-m", "dagster", "job", "execute", "-m", "assets.definitions", "-j", job]
     if tags:
         cmd += ["--tags", json.dumps(tags)]
+    env = _env(warehouse, landing, extra)
     done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-5000:]
+
+
+_JOBS_IN_ONE_PROCESS = """
+import json, sys
+import dagster as dg
+from assets.definitions import defs
+with dg.DagsterInstance.get() as instance:
+    for job, tags in json.loads(sys.argv[1]):
+        run = defs.resolve_job_def(job).execute_in_process(
+            instance=instance, tags=tags, raise_on_error=False
+        )
+        if not run.success:
+            sys.exit(f"{job} failed")
+"""
+
+
+def _jobs(warehouse: str, landing: Path, extra: dict[str, str], jobs: list) -> None:
+    """Several jobs one after the other in one process (``execute_in_process`` on the instance
+    of ``DAGSTER_HOME``, as ``cyclebench run`` does): one start-up of Dagster, not one per job."""
+    cmd = [sys.executable, "-c", _JOBS_IN_ONE_PROCESS, json.dumps(jobs)]
+    env = _env(warehouse, landing, extra)
+    done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-5000:]
 
 
@@ -143,9 +171,8 @@ def runs(
         "dagster/asset_partition_range_start": keys[0],
         "dagster/asset_partition_range_end": keys[-1],
     }
-    _job("drive_cycle_job", remote, landing, extra)
-    _job("bench_job", remote, landing, extra, batch)
-    _job("cross_fuel_job", remote, landing, extra)
+    jobs = [("drive_cycle_job", None), ("bench_job", batch), ("cross_fuel_job", None)]
+    _jobs(remote, landing, extra, jobs)
     return {"local": local, "remote": remote, "motored": motored, "keys": keys, "cwd": REPO}
 
 
