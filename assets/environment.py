@@ -42,10 +42,10 @@ VARIABLES: dict[str, Variable] = {
     "CYCLEBENCH_HANDOVER_MB": Variable("", "hand-over cache; empty = RAM/4, at most 4 GiB"),
     "CYCLEBENCH_FIGURE_DPI": Variable("300", "resolution of every figure's PNG, 50-1200 dpi"),
     "CYCLEBENCH_FIGURE_FORMATS": Variable(
-        "png,svg,pdf", "formats of every figure, comma-separated of png, svg, pdf (PNG always)"
+        "png", "formats of every figure, comma-separated of png, svg, pdf (PNG always)"
     ),
     "CYCLEBENCH_CYCLE_FIGURES": Variable(
-        "1", "1: the report draws each fired measurement's cycle-to-cycle figure; 0: skips them"
+        "0", "1: the report draws each fired measurement's cycle-to-cycle figure; 0: skips them"
     ),
 }
 

@@ -1,14 +1,16 @@
 """Figures: PNG files (and their SVG/PDF) in ``<warehouse>/figures/`` and the same image as
 Dagster metadata. Resolution and formats: ``CYCLEBENCH_FIGURE_DPI`` (default 300) and
-``CYCLEBENCH_FIGURE_FORMATS`` (default ``png,svg,pdf``), applied by :func:`apply_figure_settings`
-before a step draws.
+``CYCLEBENCH_FIGURE_FORMATS`` (default ``png``; ``png,svg,pdf`` adds the vector files, which take
+about as long again to draw), applied by :func:`apply_figure_settings` before a step draws.
 
-The campaign report's figures are drawn only when what they show changed
-(:func:`refresh_report_figures`): each figure's key (:func:`pipelines.report.figure_cache.figure_key`,
-a hash of its data, the figure settings and the figure code) is kept in
+Every figure is drawn only when what it shows changed. The campaign report's figures
+(:func:`refresh_report_figures`): each figure's key
+(:func:`pipelines.report.figure_cache.figure_key`, a hash of its data, the figure settings and the
+figure code) is kept in
 ``reports/<campaign>/figures-manifest.json`` with the sizes of its files; a figure whose key and
 files are unchanged is kept as it is, any other is drawn again, and the files of a figure no
-longer in the report (a measurement gone, a format switched off) are removed."""
+longer in the report (a measurement gone, a format switched off) are removed. The drive-cycle
+half's figures (:func:`save_figure_spec`): the same key, in ``figures/.<name>.figure-key.json``."""
 
 from __future__ import annotations
 
@@ -31,8 +33,8 @@ FIGURE_EXTENSIONS = ("png", "svg", "pdf")
 
 def apply_figure_settings() -> None:
     """Set the figures' dpi and formats from ``CYCLEBENCH_FIGURE_DPI`` and
-    ``CYCLEBENCH_FIGURE_FORMATS`` (comma-separated, of png, svg, pdf); unset: 300 dpi, all
-    three. A bad value is a one-line ``ValueError`` naming the variable."""
+    ``CYCLEBENCH_FIGURE_FORMATS`` (comma-separated, of png, svg, pdf); unset: 300 dpi, PNG
+    alone. A bad value is a one-line ``ValueError`` naming the variable."""
     from pipelines.report.figure_style import FIGURE_FORMATS, configure_figures
 
     dpi_text = value("CYCLEBENCH_FIGURE_DPI")
@@ -50,7 +52,8 @@ def apply_figure_settings() -> None:
 
 def cycle_figures_enabled() -> bool:
     """``CYCLEBENCH_CYCLE_FIGURES``: draw the campaign report's per-measurement cycle-to-cycle
-    figures (return map and histograms, about 1 s each): ``1`` (default) or ``0``. A bad value
+    figures (return map and histograms, about 1 s each, one per fired measurement): ``1``, or
+    ``0`` (default). A bad value
     is a one-line ``ValueError`` naming the variable."""
     text = value("CYCLEBENCH_CYCLE_FIGURES")
     if text not in ("0", "1"):
@@ -66,6 +69,46 @@ def save_figure(warehouse: str, name: str, png: bytes) -> dict[str, dg.MetadataV
     for ext, data in getattr(png, "formats", {}).items():
         write_bytes_atomic(path.with_suffix(f".{ext}"), data)
     return figure_metadata(warehouse, name, png)
+
+
+def _key_path(warehouse: str, name: str) -> UPath:
+    return UPath(warehouse) / "figures" / f".{name}.figure-key.json"
+
+
+def save_figure_spec(warehouse: str, spec: object) -> dict[str, dg.MetadataValue]:
+    """:func:`save_figure` of a :class:`pipelines.report.figure_cache.FigureSpec` (a figure of the
+    drive-cycle half, ``figures/<spec.name>.*``), drawn only when its key changed or one of its
+    files is missing or of another size than recorded; the key and the sizes are kept in
+    ``figures/.<name>.figure-key.json``. A figure kept is read back for its metadata."""
+    from pipelines.report.figure_cache import CACHE_FORMAT, figure_key
+    from pipelines.report.figure_style import STYLE, RenderedFigure
+
+    name = spec.name  # type: ignore[attr-defined]
+    key = figure_key(spec, dict(STYLE))  # type: ignore[arg-type]
+    path, record_path = UPath(warehouse) / "figures" / f"{name}.png", _key_path(warehouse, name)
+    try:
+        record = json.loads(record_path.read_text())
+    except (OSError, ValueError):
+        record = None
+    sizes = record.get("sizes") if isinstance(record, dict) else None
+    if (
+        isinstance(record, dict)
+        and record.get("format") == CACHE_FORMAT
+        and record.get("key") == key
+        and isinstance(sizes, dict)
+        and "png" in sizes
+        and all(
+            ext in FIGURE_EXTENSIONS and _size(path.with_suffix(f".{ext}")) == size
+            for ext, size in sizes.items()
+        )
+    ):
+        return figure_metadata(warehouse, name, RenderedFigure(path.read_bytes()))
+    (rendered,) = spec.render().values()  # type: ignore[attr-defined]
+    meta = save_figure(warehouse, name, rendered)
+    files = {"png": bytes(rendered), **dict(getattr(rendered, "formats", {}))}
+    record = {"format": CACHE_FORMAT, "key": key, "sizes": {e: len(d) for e, d in files.items()}}
+    write_bytes_atomic(record_path, (json.dumps(record, sort_keys=True) + "\n").encode())
+    return meta
 
 
 def figure_metadata(warehouse: str, name: str, png: bytes) -> dict[str, dg.MetadataValue]:

@@ -78,8 +78,11 @@ def code_version() -> str:
 
 
 def _feed(h: Any, obj: object) -> None:
-    """Feed an unambiguous encoding of ``obj`` (frames, arrays, scalars, containers) into ``h``;
+    """Feed an unambiguous encoding of ``obj`` (frames, series, arrays, scalars, containers) into ``h``;
     anything else is a ``TypeError`` (an argument the key cannot see must not be cached)."""
+    if isinstance(obj, pl.Series):  # as the one-column frame it is (its name and dtype too)
+        h.update(b"P")
+        obj = obj.to_frame()
     if isinstance(obj, pl.DataFrame):
         buf = io.BytesIO()
         obj.rechunk().write_ipc(buf, compression="uncompressed")

@@ -79,12 +79,25 @@ def new_figure(figsize_in: tuple[float, float] | None = None) -> tuple[Figure, A
     return fig, ax
 
 
+PNG_COMPRESS_LEVEL = 3
+"""zlib level of the PNG files: the same pixels as Pillow's default 6, encoded in about half the
+time (a 300 dpi figure of 2400 x 1800 pixels: the encoding was a fifth of its drawing time) for
+files about a quarter larger."""
+
+
 def _render(fig: Figure, fmt: str) -> bytes:
     buf = io.BytesIO()
     # metadata without the creation date: the same figure gives the same bytes
     metadata: dict[str, Any] = {"png": {}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
+    extra: dict[str, Any] = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}}
     with matplotlib.rc_context({"svg.hashsalt": "cyclebench"}):  # stable SVG element ids
-        fig.savefig(buf, format=fmt, dpi=STYLE["dpi"], metadata=metadata[fmt])
+        fig.savefig(
+            buf,
+            format=fmt,
+            dpi=STYLE["dpi"],
+            metadata=metadata[fmt],
+            **(extra if fmt == "png" else {}),
+        )
     return buf.getvalue()
 
 

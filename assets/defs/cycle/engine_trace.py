@@ -5,7 +5,7 @@ import dagster as dg
 import numpy as np
 import polars as pl
 
-from assets.figures import apply_figure_settings, save_figure
+from assets.figures import apply_figure_settings, save_figure_spec
 from assets.resources import CyclebenchSettings
 from pipelines.cycle.engine_trace import (
     back_calculate_engine_trace,
@@ -43,31 +43,40 @@ def engine_trace(
         "max_power_kw": float(traction["engine_power_kw"].max() or 0.0),
         **{f"gearshift_{k}": float(v) for k, v in shift.summary.items() if np.isscalar(v)},
     }
-    from pipelines.report import (
-        figures_cycle as plots,
-    )  # matplotlib: loaded by the runs that draw, not by every process
+    from pipelines.report.figure_cache import FigureSpec
 
     apply_figure_settings()
 
     engine, bench = vehicle.engine, vehicle.bench
-    fig6 = plots.plot_gear_vs_time(
-        trace["time_s"],
-        trace["gear"],
-        trace["speed_kmh"],
-        title=f"Gear per second, WLTC {vehicle.wltc_class} ({vehicle.name})",
+    plots = "pipelines.report.figures_cycle"  # drawn only when the figure's data changed
+    meta |= save_figure_spec(
+        settings.warehouse,
+        FigureSpec(
+            "fig06_gear_vs_time",
+            f"{plots}:plot_gear_vs_time",
+            (trace["time_s"], trace["gear"], trace["speed_kmh"]),
+            {"title": f"Gear per second, WLTC {vehicle.wltc_class} ({vehicle.name})"},
+        ),
     )
-    fig7 = plots.plot_torque_vs_speed(
-        trace["engine_speed_rpm"],
-        trace["engine_torque_nm"].fill_null(float("nan")),
-        engine.full_load.speed_rpm,
-        engine.full_load.torque_nm,
-        bench.min_torque.speed_rpm,
-        bench.min_torque.torque_nm,
-        counted=trace["in_traction"] & ~trace["below_min_torque"],
-        title=f"Engine operating points, WLTC {vehicle.wltc_class}",
+    meta |= save_figure_spec(
+        settings.warehouse,
+        FigureSpec(
+            "fig07_torque_vs_speed",
+            f"{plots}:plot_torque_vs_speed",
+            (
+                trace["engine_speed_rpm"],
+                trace["engine_torque_nm"].fill_null(float("nan")),
+                engine.full_load.speed_rpm,
+                engine.full_load.torque_nm,
+                bench.min_torque.speed_rpm,
+                bench.min_torque.torque_nm,
+            ),
+            {
+                "counted": trace["in_traction"] & ~trace["below_min_torque"],
+                "title": f"Engine operating points, WLTC {vehicle.wltc_class}",
+            },
+        ),
     )
-    meta |= save_figure(settings.warehouse, "fig06_gear_vs_time", fig6)
-    meta |= save_figure(settings.warehouse, "fig07_torque_vs_speed", fig7)
     context.add_output_metadata(meta)
     return trace
 

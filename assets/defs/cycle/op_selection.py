@@ -5,7 +5,7 @@ weighted k-medoids (issue 15 §3; :mod:`pipelines.cycle.op_selection`)."""
 import dagster as dg
 import polars as pl
 
-from assets.figures import markdown_table, save_figure
+from assets.figures import markdown_table, save_figure_spec
 from assets.resources import CyclebenchSettings
 from pipelines.cycle.engine_map import load_engine_map
 from pipelines.cycle.op_selection import (
@@ -78,15 +78,15 @@ def op_selection(
         resolution_deg=bench.crank_resolution_deg,
         chain_from=config.n_min,
     )
-    from pipelines.report import (
-        figures_cycle as plots,
-    )  # matplotlib: loaded by the runs that draw, not by every process
+    from pipelines.report.figure_cache import FigureSpec
 
-    figure = save_figure(
+    figure = save_figure_spec(  # drawn only when the figure's data changed
         settings.warehouse,
-        "fig_op_selection_error",
-        plots.plot_op_selection_error(
-            errors, title=f"N-OP cycle estimate vs per-second integral, {vehicle.name}"
+        FigureSpec(
+            "fig_op_selection_error",
+            "pipelines.report.figures_cycle:plot_op_selection_error",
+            (errors,),
+            {"title": f"N-OP cycle estimate vs per-second integral, {vehicle.name}"},
         ),
     )
     shares = whole_cycle_shares_pct(engine_trace, emap, engine)

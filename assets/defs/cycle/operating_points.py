@@ -4,7 +4,7 @@ trace on the speed-torque plane, and the representative bench operating points (
 import dagster as dg
 import polars as pl
 
-from assets.figures import apply_figure_settings, markdown_table, save_figure
+from assets.figures import apply_figure_settings, markdown_table, save_figure_spec
 from assets.resources import CyclebenchSettings
 from pipelines.cycle.clustering import counted_mask, grid_cells, select_operating_points
 from pipelines.cycle.vehicle import load_vehicle
@@ -77,23 +77,24 @@ def operating_points(
         "crank_resolution_deg": resolution,
         "counted_seconds": int(counted.sum()),
     }
-    from pipelines.report import (
-        figures_cycle as plots,
-    )  # matplotlib: loaded by the runs that draw, not by every process
+    from pipelines.report.figure_cache import FigureSpec
 
     apply_figure_settings()
 
-    figure = save_figure(
+    figure = save_figure_spec(  # drawn only when the figure's data changed
         settings.warehouse,
-        "fig08_operating_points",
-        plots.plot_operating_points(
-            cells,
-            ops,
-            speed_step,
-            torque_step,
-            vehicle.engine.full_load.speed_rpm,
-            vehicle.engine.full_load.torque_nm,
-            title=f"Binned engine operating points, WLTC {vehicle.wltc_class}",
+        FigureSpec(
+            "fig08_operating_points",
+            "pipelines.report.figures_cycle:plot_operating_points",
+            (
+                cells,
+                ops,
+                speed_step,
+                torque_step,
+                vehicle.engine.full_load.speed_rpm,
+                vehicle.engine.full_load.torque_nm,
+            ),
+            {"title": f"Binned engine operating points, WLTC {vehicle.wltc_class}"},
         ),
     )
     yield dg.Output(
