@@ -33,7 +33,9 @@ VARIABLES: dict[str, Variable] = {
         "10", "seconds a measurement's files must rest before the sensor"
     ),
     "CYCLEBENCH_SENSOR_INTERVAL_S": Variable(
-        "10", "seconds between two landing_sensor ticks (read as the code location loads)"
+        "5",
+        "seconds between two landing_sensor ticks (read as the code location loads; Dagster's "
+        "sensor daemon looks every 5 s, so less has no effect)",
     ),
     "CYCLEBENCH_REPROCESS_CRON": Variable("0 2 * * *", "cron of nightly_reprocessing"),
     "CYCLEBENCH_EXECUTOR": Variable("in_process", "in_process, multiprocess or dask"),

@@ -124,7 +124,8 @@ def run_pipeline(
     progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
     if not _execute(defs, "drive_cycle_job", instance, result, progress):
         return result
-    warehouse_views.rebuild_views(warehouse)
+    # no view rebuild here: nothing below reads a view before the one at the end (the campaign
+    # report rebuilds them for itself)
 
     if synthesize:
         synthesize_demo_campaign(warehouse, landing, seed=seed, progress=progress)

@@ -9,6 +9,10 @@ not a test. The synthetic campaign is written once (outside the timing of the pi
 reused, as `cyclebench demo` does on a second run. ``demo_first_run_s`` / ``jobs_first_run_s``: the
 first run into an empty warehouse, which draws every figure of the report; ``demo_wall_s`` /
 ``jobs_s``: the second run on the same inputs, whose report keeps every figure (none changed).
+The figure settings of the environment (:data:`FIGURE_SETTINGS`) are passed on to the demo (no
+other ``CYCLEBENCH_*`` variable is) and recorded in the JSON, with the load average at the end:
+``CYCLEBENCH_FIGURE_FORMATS=png,svg,pdf CYCLEBENCH_CYCLE_FIGURES=1`` measures the figures the demo
+drew by default before.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+FIGURE_SETTINGS = ("CYCLEBENCH_FIGURE_DPI", "CYCLEBENCH_FIGURE_FORMATS", "CYCLEBENCH_CYCLE_FIGURES")
+"""The settings passed on to the demo from the environment (every other ``CYCLEBENCH_*`` is not)."""
 
 
 def machine() -> dict[str, str]:
@@ -243,8 +249,10 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        env = {
-            k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_HOME"))
+        env = {  # the figure settings pass (what the demo draws), no other cyclebench setting
+            k: v
+            for k, v in os.environ.items()
+            if k in FIGURE_SETTINGS or not k.startswith(("CYCLEBENCH_", "DAGSTER_HOME"))
         }
         wh, landing = root / "warehouse", root / "landing"
         base = ["--warehouse", str(wh), "--landing", str(landing)]
@@ -259,8 +267,13 @@ def main() -> None:
     user_code = sum(r["user_code_s"] for r in accounting.values())
     dagster_in_runs = sum(r["dagster_s"] for r in accounting.values())
     outside = second - sum(r["run_wall_s"] for r in accounting.values())
+    from assets import environment
+
     result = {
         "machine": machine(),
+        "load_avg": list(os.getloadavg()),
+        # what the demo draws (assets/figures.py): the formats and the per-measurement figures
+        "figure_settings": {name: environment.value(name) for name in FIGURE_SETTINGS},
         "demo_first_run_s": first,
         "demo_wall_s": second,
         # the first run draws every report figure; the second, on the same inputs, keeps them

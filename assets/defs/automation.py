@@ -1,8 +1,9 @@
 """Sensor-driven and scheduled reprocessing. One switch: ``landing_sensor``.
 
 - ``landing_sensor`` (off by default): watches ``CYCLEBENCH_LANDING`` every
-  ``CYCLEBENCH_SENSOR_INTERVAL_S`` seconds (default 10). A measurement is complete when its
-  ``measurement.toml`` and pressure file exist and none of its files changed for
+  ``CYCLEBENCH_SENSOR_INTERVAL_S`` seconds (default 5, the period of Dagster's sensor daemon
+  loop: a new measurement waits for two ticks on its way to the report). A measurement is
+  complete when its ``measurement.toml`` and pressure file exist and none of its files changed for
   ``CYCLEBENCH_SETTLE_S`` seconds (default 10). What is already processed is known from the
   warehouse (:mod:`assets.storage.processed`: every bench run records the fingerprint of the files
   it took, whoever launched it), so switching the sensor on over a warehouse built by
