@@ -175,3 +175,23 @@ def test_wide_tables_are_split_with_their_keys_repeated() -> None:
     assert "*Exhaust (1 of 3)*" in md and "*Exhaust (3 of 3)*" in md
     narrow = wide.select("op", "fuel", "co_ppm")
     assert len(split_columns(narrow)) == 1 and split_columns(narrow)[0].equals(narrow)
+
+
+def test_the_png_level_keeps_the_pixels_of_pillows_default(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """PNGs are written at zlib level PNG_COMPRESS_LEVEL for speed: the same pixels as level 6."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    monkeypatch.setitem(figures_cycle.STYLE, "dpi", 80)
+    monkeypatch.setitem(figures_cycle.STYLE, "formats", ("png",))
+    args = ([0.0, 1.0, 2.0, 3.0], [0, 1, 2, 2])
+    fast = figures_cycle.plot_gear_vs_time(*args)
+    monkeypatch.setattr(figures_cycle, "PNG_COMPRESS_LEVEL", 6)
+    default = figures_cycle.plot_gear_vs_time(*args)
+    assert fast != default  # another encoding...
+    pixels = [np.asarray(Image.open(io.BytesIO(png))) for png in (fast, default)]
+    assert pixels[0].shape == pixels[1].shape and (pixels[0] == pixels[1]).all()  # ...same image
