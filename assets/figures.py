@@ -18,6 +18,7 @@ import base64
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import dagster as dg
 import polars as pl
@@ -25,6 +26,9 @@ from upath import UPath
 
 from assets.environment import value
 from assets.storage.files import write_bytes_atomic
+
+if TYPE_CHECKING:
+    from pipelines.report.figure_cache import FigureSpec
 
 MANIFEST = "figures-manifest.json"
 """Per campaign report folder: every figure's key and its files' sizes (see the module docstring)."""
@@ -75,7 +79,7 @@ def _key_path(warehouse: str, name: str) -> UPath:
     return UPath(warehouse) / "figures" / f".{name}.figure-key.json"
 
 
-def save_figure_spec(warehouse: str, spec: object) -> dict[str, dg.MetadataValue]:
+def save_figure_spec(warehouse: str, spec: FigureSpec) -> dict[str, dg.MetadataValue]:
     """:func:`save_figure` of a :class:`pipelines.report.figure_cache.FigureSpec` (a figure of the
     drive-cycle half, ``figures/<spec.name>.*``), drawn only when its key changed or one of its
     files is missing or of another size than recorded; the key and the sizes are kept in
@@ -83,8 +87,8 @@ def save_figure_spec(warehouse: str, spec: object) -> dict[str, dg.MetadataValue
     from pipelines.report.figure_cache import CACHE_FORMAT, figure_key
     from pipelines.report.figure_style import STYLE, RenderedFigure
 
-    name = spec.name  # type: ignore[attr-defined]
-    key = figure_key(spec, dict(STYLE))  # type: ignore[arg-type]
+    name = spec.name
+    key = figure_key(spec, dict(STYLE))
     path, record_path = UPath(warehouse) / "figures" / f"{name}.png", _key_path(warehouse, name)
     try:
         record = json.loads(record_path.read_text())
@@ -103,7 +107,7 @@ def save_figure_spec(warehouse: str, spec: object) -> dict[str, dg.MetadataValue
         )
     ):
         return figure_metadata(warehouse, name, RenderedFigure(path.read_bytes()))
-    (rendered,) = spec.render().values()  # type: ignore[attr-defined]
+    (rendered,) = spec.render().values()
     meta = save_figure(warehouse, name, rendered)
     files = {"png": bytes(rendered), **dict(getattr(rendered, "formats", {}))}
     record = {"format": CACHE_FORMAT, "key": key, "sizes": {e: len(d) for e, d in files.items()}}
