@@ -33,7 +33,9 @@ VARIABLES: dict[str, Variable] = {
         "10", "seconds a measurement's files must rest before the sensor"
     ),
     "CYCLEBENCH_SENSOR_INTERVAL_S": Variable(
-        "10", "seconds between two landing_sensor ticks (read as the code location loads)"
+        "5",
+        "seconds between two landing_sensor ticks (read as the code location loads; Dagster's "
+        "sensor daemon looks every 5 s, so less has no effect)",
     ),
     "CYCLEBENCH_REPROCESS_CRON": Variable("0 2 * * *", "cron of nightly_reprocessing"),
     "CYCLEBENCH_EXECUTOR": Variable("in_process", "in_process, multiprocess or dask"),
@@ -45,10 +47,10 @@ VARIABLES: dict[str, Variable] = {
     "CYCLEBENCH_HANDOVER_MB": Variable("", "hand-over cache; empty = RAM/4, at most 4 GiB"),
     "CYCLEBENCH_FIGURE_DPI": Variable("300", "resolution of every figure's PNG, 50-1200 dpi"),
     "CYCLEBENCH_FIGURE_FORMATS": Variable(
-        "png,svg,pdf", "formats of every figure, comma-separated of png, svg, pdf (PNG always)"
+        "png", "formats of every figure, comma-separated of png, svg, pdf (PNG always)"
     ),
     "CYCLEBENCH_CYCLE_FIGURES": Variable(
-        "1", "1: the report draws each fired measurement's cycle-to-cycle figure; 0: skips them"
+        "0", "1: the report draws each fired measurement's cycle-to-cycle figure; 0: skips them"
     ),
 }
 
