@@ -1,4 +1,4 @@
-"""Accuracy of the burn angles (issue 14, part 1): the analysis against known burns.
+"""Accuracy of the burn angles: the analysis against known burns.
 
     .venv/bin/python benchmarks/accuracy_burn_angles.py            # the two forward models
     .venv/bin/python benchmarks/accuracy_burn_angles.py --demo     # + the demo's fired measurements

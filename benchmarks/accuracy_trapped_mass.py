@@ -1,4 +1,4 @@
-"""Accuracy of the trapped mass and IVC temperature from the logged air flow (issue 14, part 1):
+"""Accuracy of the trapped mass and IVC temperature from the logged air flow:
 every fired measurement of a demo warehouse against the synthetic bench's truth.
 
     .venv/bin/python benchmarks/accuracy_trapped_mass.py --warehouse WH --landing LANDING

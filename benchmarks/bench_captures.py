@@ -1,4 +1,4 @@
-"""Benchmark: bench captures from file to averaged cycle (issue 4, "Speed").
+"""Benchmark: bench captures from file to averaged cycle.
 
     .venv/bin/python benchmarks/bench_captures.py            # demo campaign, 160 cycles per OP
     .venv/bin/python benchmarks/bench_captures.py --campaign DIR   # an existing campaign
@@ -13,7 +13,7 @@ fuels + 7 motored):
 - peak memory of the conversion as traced by tracemalloc (numpy's allocations) relative to the
   capture's size in memory (pressure + encoder_a + encoder_z arrays as read).
 
-Goal (issue 4): >= 20 M samples/s per core end to end, peak memory < 3x the capture.
+Goal: >= 20 M samples/s per core end to end, peak memory < 3x the capture.
 """
 
 from __future__ import annotations

@@ -1,5 +1,4 @@
-"""Benchmark: heat release and combustion metrics for every cycle of every demo measurement
-(issue 5, "Speed").
+"""Benchmark: heat release and combustion metrics for every cycle of every demo measurement.
 
     .venv/bin/python benchmarks/bench_heat_release.py               # demo-like set, 150 cycles
     .venv/bin/python benchmarks/bench_heat_release.py --cycles 40   # a quicker look
@@ -18,14 +17,14 @@ for:
 - constant gamma (1.35), no filter: net IMEP, gross IMEP, PMEP, pmax, max dp/dphi, NHRR, SOC,
   CA10/50/90, total heat (``combustion_metrics.cycle_metrics``, fused numba kernel);
 - the full analysis: Brunt gamma(T), Woschni wall heat, Butterworth zero-phase filter (same kernel);
-- the composition-aware full analysis (issue 14, the default): the fuel burn with the charge's
+- the composition-aware full analysis (the default): the fuel burn with the charge's
   NASA caloric data, ``burn_iterations`` + 1 passes on the burned fraction (2 by default, env
   BURN_ITERATIONS), Woschni, filter, SOC by the rate threshold, beside the Eq. 17 net
   analysis (same kernel);
 - the plain multi-pass numpy reference (``cycle_metrics_reference``) for each, on a subset.
-The first two run with ``fuel_burn=False`` (the kernel as before issue 14).
-Goal (issue 5): 50,000 cycles/s/core for the constant-gamma metrics, the full one within 5x;
-(issue 14) the composition-aware full analysis within 5x of the constant-gamma kernel.
+The first two run with ``fuel_burn=False`` (the kernel without the fuel burn).
+Goal: 50,000 cycles/s/core for the constant-gamma metrics, the full one within 5x;
+the composition-aware full analysis within 5x of the constant-gamma kernel.
 """
 
 from __future__ import annotations

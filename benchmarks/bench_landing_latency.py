@@ -9,7 +9,7 @@ nothing else), waits for its first tick (which must start no run: everything is 
 copies one fired measurement of the landing as ``<name>_latency<unix time>`` (its files' times
 kept; a new name each run, so the benchmark can be repeated on one warehouse) and
 waits until the ``cross_fuel_job`` run after its ``bench_job`` run has ended. Prints the latency
-from the copy to the refreshed report with the parts it is made of, and the budget of issue 16
+from the copy to the refreshed report with the parts it is made of, and its budget
 (settle + the bench run + the cross-fuel run + 30 s, each run start to end as Dagster records it).
 The copied folder, its rows and its partition are removed afterwards.
 Run on demand; this is not a test.

@@ -1,4 +1,4 @@
-"""Speed of the OP-selection study (issue 15 §3): the forward model per point, the tabulated map on
+"""Speed of the OP-selection study: the forward model per point, the tabulated map on
 a whole trace, weighted k-medoids, the ``op_selection_error`` table and its figure.
 
     .venv/bin/python benchmarks/bench_op_selection.py [--repeats 3]

@@ -3,7 +3,7 @@
 `cyclebench run`, then the cross-fuel queries timed over the whole warehouse.
 
     .venv/bin/python benchmarks/bench_scale.py --campaigns 1,2,4 --cycles 20 [--out DIR]
-    .venv/bin/python benchmarks/bench_scale.py --campaigns 100 --cycles 20   # the lab
+    .venv/bin/python benchmarks/bench_scale.py --campaigns 100 --cycles 20   # a 100-campaign lab
 
 For each lab size: seconds to write the landing (not part of the pipeline), `cyclebench run` wall
 time and its jobs, measurements processed, warehouse size on disk (Parquet + view file, without the

@@ -7,7 +7,7 @@ Needs a warehouse (`make demo` writes ./warehouse). Each run is a fresh process 
 `cyclebench` entry point (`.venv/bin/cyclebench sql ...`). Also checks which heavy modules the
 query path imports (it should load DuckDB alone: no polars, pyarrow, dagster, matplotlib).
 Writes a JSON next to a Markdown summary (machine, date, load, figures) into --out. Run on
-demand; this is not a test. Goal (issue 16): under 0.5 s for a cross-fuel question.
+demand; this is not a test. Goal: under 0.5 s for a cross-fuel question.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def main() -> int:
     parser.add_argument(
         "--compare",
         default=None,
-        help="another checkout's cyclebench executable, timed alike (e.g. the one before issue 16)",
+        help="another checkout's cyclebench executable, timed alike (e.g. an older version)",
     )
     args = parser.parse_args()
     warehouse = Path(args.warehouse).resolve()

@@ -1,4 +1,4 @@
-"""``cyclebench synth``: write the physically based synthetic bench campaign (issue 4).
+"""``cyclebench synth``: write the physically based synthetic bench campaign.
 
     cyclebench synth --out DIR [--seed N] [--cycles N] [--format tdms|csv|parquet|ca_csv|mf4]
                      [--operating-points FILE.parquet] [--write-index-offset] [--unit bar|V]

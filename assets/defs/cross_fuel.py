@@ -337,7 +337,7 @@ def campaign_report(
         ]
         apply_figure_settings()
         rejected = rejections_frame(settings.warehouse, settings.landing_path)
-        op_selection = (  # issue 15 §3: one table per warehouse (the vehicle's), not per campaign
+        op_selection = (  # one table per warehouse (the vehicle's), not per campaign
             con.sql("SELECT * FROM op_selection_error").pl()
             if "op_selection_error" in views["artefacts"]
             else None

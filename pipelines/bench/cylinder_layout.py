@@ -1,4 +1,4 @@
-"""Every cylinder (issue 14): the optional ``[engine] firing_order`` and ``[cylinders]
+"""Every cylinder: the optional ``[engine] firing_order`` and ``[cylinders]
 tdc_offset_deg`` of ``campaign.toml`` and the per-cylinder pressure channels ``pressure_<k>`` of
 the time-domain capture forms (docs/bench_data.md, Extensions).
 

@@ -1,4 +1,4 @@
-"""Every cylinder (issue 14): pressure cycles of each indicated cylinder of a time-domain capture,
+"""Every cylinder: pressure cycles of each indicated cylinder of a time-domain capture,
 the encoder decoded once (docs/method.md §5 as :mod:`pipelines.bench.crank_angle`, per cylinder).
 
 Cylinder ``k``'s firing TDC lies ``tdc_offset_deg(k)`` after the indicated cylinder's

@@ -1,4 +1,4 @@
-"""Physical plausibility gates for bench data (issue 13, part 2): a measurement whose numbers cannot
+"""Physical plausibility gates for bench data: a measurement whose numbers cannot
 come from a running engine is refused before any of its rows reaches a table.
 
 Every gate is a small pure function named after the quantity and its unit; it raises

@@ -73,7 +73,7 @@ RULES: tuple[Rule, ...] = (
         "no [tdc] measured_deg, no index_to_tdc_deg and no usable motored measurement in the "
         "campaign",
     ),
-    # --- issue 13 (isolation): failures that used to escape as unexpected exceptions
+    # --- isolation: failures that used to escape as unexpected exceptions
     Rule(
         "name-too-long",
         "a campaign, measurement, file, op or fuel name is longer than 100 characters (every "
@@ -87,8 +87,8 @@ RULES: tuple[Rule, ...] = (
         "an unexpected error while processing the measurement (a bug or an input no rule "
         "foresees); the message holds the exception",
     ),
-    # -- the landing as a whole (issue 13 §3: entries that used to be skipped without a word) --
-    # --- ASAM MDF4 forms (pipelines.bench.mdf4; issue 14 part 3) and the measured TDC ---
+    # -- the landing as a whole (entries that used to be skipped without a word) --
+    # --- ASAM MDF4 forms (pipelines.bench.mdf4) and the measured TDC ---
     Rule(
         "ambiguous-channel",
         "an MDF4 channel name is in several channel groups and campaign.toml [mdf4.channels] "
@@ -110,7 +110,7 @@ RULES: tuple[Rule, ...] = (
         "measurement.toml, campaign.toml or the pressure file is a FIFO, socket, device or folder",
     ),
     # --- the optional injection channel (pipelines.bench.injection_channel) and the per-cylinder
-    # channels (pipelines.bench.cylinder_layout); issue 14 part 2 ---
+    # channels (pipelines.bench.cylinder_layout) ---
     Rule(
         "inverted-channel",
         "the injection channel goes down from its closed-injector level instead of up (sign)",
@@ -132,7 +132,7 @@ RULES: tuple[Rule, ...] = (
         "unknown-cylinder-channel",
         "a pressure_<k> channel of a cylinder not in [engine] firing_order, or of the indicated one",
     ),
-    # --- physical plausibility gates (pipelines.bench.plausibility; issue 13 part 2) ---
+    # --- physical plausibility gates (pipelines.bench.plausibility) ---
     Rule(
         "implausible-engine",
         "[engine] cylinders, bore, stroke, con-rod ratio or compression ratio outside engine-like "

@@ -20,11 +20,12 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
 - Start of combustion (SOC, ``soc_deg`` of the fuel burn, ``soc_net_deg`` of the net analysis):
   where the heat release rate rises through ``soc_rate_threshold_fraction`` (2 %) of its peak
   for the last time before that peak, searched from ``soc_search_start_deg``
-  (:func:`soc_from_rate_threshold_deg`); the angle of Q_min is its fallback. Before issue 14 it
-  was Q_min's angle, 10-12 deg early on the forward models where the fuel burn's cumulative is
-  flat before SOC. The burn angles and the total heat keep Q_min as their baseline: the heat
-  between Q_min and SOC is that of a rate below 2 % of its peak (below 0.05 % of the total on the
-  forward models), and Q_min keeps ``total_hr_net_j`` the net heat it always was.
+  (:func:`soc_from_rate_threshold_deg`); the angle of Q_min is its fallback. Before the rate
+  threshold SOC was Q_min's angle, 10-12 deg early on the forward models where the fuel burn's
+  cumulative is flat before SOC. The burn angles and the total heat keep Q_min as their
+  baseline: the heat between Q_min and SOC is that of a rate below 2 % of its peak (below 0.05 %
+  of the total on the forward models), and Q_min keeps ``total_hr_net_j`` the net heat it always
+  was.
 - Total heat released: Q_max - Q_min of the net (``total_hr_j``) and of the gross
   (``total_gross_hr_j``) cumulative heat release.
 - Over the cycles: mean, standard deviation (ddof = 1), COV of IMEP = std/mean x 100 %, lowest

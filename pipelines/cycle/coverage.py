@@ -1,4 +1,4 @@
-"""How much of the drive cycle the bench operating points stand for (docs/method.md §4, issue 15).
+"""How much of the drive cycle the bench operating points stand for (docs/method.md §4).
 
 The paper's grid clustering (:mod:`pipelines.cycle.clustering`) gives each OP the share of the
 *counted* seconds in its cell (Table 4, "share in test"). That share hides two things: the seconds

@@ -1,4 +1,4 @@
-"""How well N operating points stand for the cycle, and a selection that does better (issue 15 §3).
+"""How well N operating points stand for the cycle, and a selection that does better.
 
 Truth: an engine map (:mod:`pipelines.cycle.engine_map`; the synthetic bench's forward model) gives
 the mass rate of fuel, CO2, NOx and CO at every second of the back-calculated engine trace; the

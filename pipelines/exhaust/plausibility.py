@@ -1,4 +1,4 @@
-"""Physical plausibility gates of the exhaust analyzer and fuel scale logs (issue 13, part 2): a
+"""Physical plausibility gates of the exhaust analyzer and fuel scale logs: a
 fired measurement whose analyzer readings or fuel flows cannot come from a running diesel or
 diesel/LPG engine is refused (``BenchDataError`` with a rule of the plausibility block at the end
 of :data:`pipelines.exhaust.emissions.EMISSIONS_RULES`) before its ``emissions`` and

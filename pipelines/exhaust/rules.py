@@ -12,12 +12,12 @@ EMISSIONS_RULES: tuple[tuple[str, str], ...] = (
     ("implausible-exhaust", "mean CO2 <= 0 or O2 >= 20.95 %: the analyzer did not sample exhaust"),
     ("scale-refill", "a fuel scale reading rises within the steady window (refill or knock)"),
     ("scale-drift", "the fuel flows of the two halves of the scale log differ (OP not steady)"),
-    # --- issue 13 (isolation): failures that used to escape as unexpected exceptions
+    # --- isolation: failures that used to escape as unexpected exceptions
     (
         "scale-not-consuming",
         "the scale of a fuel burnt rises over the steady window, or no scale falls (frozen)",
     ),
-    # --- physical plausibility gates (pipelines.exhaust.plausibility; issue 13 part 2) ---
+    # --- physical plausibility gates (pipelines.exhaust.plausibility) ---
     (
         "implausible-concentration",
         "an analyzer channel outside its physical range (O2 <= 20.95 %, CO2 <= 20 % per sample; "

@@ -255,7 +255,7 @@ def _fmt(value: object, digits: int = 3) -> str:
 def cycle_headline(
     cycle_results: pl.DataFrame | None, cycle_weighted: pl.DataFrame | None
 ) -> list[Block]:
-    """The report's lead (issue 15): per fuel the g/km and l/100 km over the cycle and the share
+    """The report's lead: per fuel the g/km and l/100 km over the cycle and the share
     the measured OPs give, and the OPs' coverage of the counted seconds, the cycle time and the
     positive engine work (never renormalised away), stated once when every fuel has the same."""
     if (
@@ -337,7 +337,7 @@ def _cycle_results_blocks(cycle_results: pl.DataFrame | None) -> list[Block]:
 def _op_selection_blocks(
     op_selection_error: pl.DataFrame | None, figures: dict[str, str]
 ) -> list[Block]:
-    """How well N operating points stand for the cycle (issue 15 §3): the paper grid against
+    """How well N operating points stand for the cycle: the paper grid against
     weighted k-medoids on the engine map, a computed paragraph, the table and the figure."""
     if op_selection_error is None or op_selection_error.height == 0:
         return []

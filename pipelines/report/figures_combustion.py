@@ -123,7 +123,7 @@ def fig10_frame(
 
 
 # ------------------------------------------------------------------------------------------
-# Per measurement: cycle-to-cycle variation (issue 14 part 2)
+# Per measurement: cycle-to-cycle variation
 # ------------------------------------------------------------------------------------------
 CYCLE_COLUMNS = ("cycle", "imep_net_bar", "pmax_bar", "ca50_deg")
 

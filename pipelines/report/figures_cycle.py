@@ -253,7 +253,7 @@ def plot_operating_points(
 
 def plot_op_selection_error(errors: pl.DataFrame, title: str = "") -> bytes:
     """Error of the N-OP cycle estimate against the per-second integral on the engine map, vs N
-    (issue 15 §3, ``op_selection_error``): one line per selection (grid steps, k-medoids), the
+    (``op_selection_error``): one line per selection (grid steps, k-medoids), the
     largest |error| over fuel, CO2, NOx and CO; k-medoids lines drawn thicker. Shares renormalised
     over the selected OPs (as the cycle weighting does)."""
     fig, ax = new_figure((8.0, 4.8))

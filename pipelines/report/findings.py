@@ -132,7 +132,7 @@ def change_summary_table(summary: pl.DataFrame) -> Table:
 def op_selection_summary(errors: pl.DataFrame) -> pl.DataFrame:
     """Per N: the largest |error| over the species of the paper-grid set (the grid at the
     vehicle's step, the step the k-medoids rows carry as their scales) and of each k-medoids set
-    (``op_selection_error``, issue 15 §3), columns ``n_ops, <selection>...``."""
+    (``op_selection_error``), columns ``n_ops, <selection>...``."""
     pam = errors.filter(pl.col("method").str.starts_with("pam"))
     if pam.height == 0:
         return pl.DataFrame()

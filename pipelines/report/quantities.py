@@ -124,7 +124,7 @@ QUANTITIES: dict[str, Quantity] = {
     "carbon_mass_fraction": _q("Carbon mass fraction", "kg/kg", 3),
     "molar_mass_g_per_mol": _q("Molar mass", "g/mol", 1),
     "molar_mass_paper_g_per_mol": _q("Molar mass (paper)", "g/mol", 1),
-    # coverage and cycle results (issue 15 §1-2: cycle_weighted_emissions, cycle_results)
+    # coverage and cycle results (cycle_weighted_emissions, cycle_results)
     "weighting": _q("Weighting"),
     "counted_seconds_covered_pct": _q("Counted seconds covered", "%", 1),
     "cycle_time_covered_pct": _q("Cycle time covered", "%", 1),
@@ -173,9 +173,9 @@ QUANTITIES: dict[str, Quantity] = {
     "u_co_g_per_kwh": _q("u(CO)", "g/kWh", 3),
     "u_hc_g_per_kwh": _q("u(HC)", "g/kWh", 3),
     "u_co2_g_per_kwh": _q("u(CO2)", "g/kWh", 1),
-    # how well N OPs stand for the cycle (issue 15 §3; selections are SELECTION_COLUMN)
+    # how well N OPs stand for the cycle (op_selection_error; selections are SELECTION_COLUMN)
     "n_ops": _q("N OPs", "", 0),
-    # indicating (issue 14 §2: injection, noise, cycle statistics)
+    # indicating (injection, noise, cycle statistics)
     "soi_deg": _q("SOI", CA, 1, angle=True),
     "injection_duration_deg": _q("Injection duration", CA, 1, angle=True),
     "injection_duration_ms": _q("Injection duration", "ms", 3),

@@ -1,4 +1,4 @@
-"""Every cylinder on the synthetic bench (issue 14): extra pressure channels ``pressure_<k>``,
+"""Every cylinder on the synthetic bench: extra pressure channels ``pressure_<k>``,
 phase-shifted by each cylinder's TDC offset, with a known IMEP factor per cylinder (the truth).
 
 Forward model: cylinder ``k``'s pressure is the indicated cylinder's noiseless mean cycle, its

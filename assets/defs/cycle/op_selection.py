@@ -1,6 +1,6 @@
 """``op_selection_error`` and ``optimised_operating_points``: how well N operating points stand for
 the cycle on the bundled engine map (the synthetic bench's forward model), the paper's grid against
-weighted k-medoids (issue 15 §3; :mod:`pipelines.cycle.op_selection`)."""
+weighted k-medoids (:mod:`pipelines.cycle.op_selection`)."""
 
 import dagster as dg
 import polars as pl
@@ -42,7 +42,7 @@ class OpSelectionConfig(dg.Config):
             io_manager_key="warehouse_io",
             kinds={"polars", "parquet"},
             description="Weighted k-medoids (PAM) operating points p1..pN of the counted seconds, "
-            "with their time shares from the assignment (issue 15 §3).",
+            "with their time shares from the assignment.",
         ),
     },
 )

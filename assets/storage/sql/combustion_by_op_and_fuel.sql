@@ -1,4 +1,4 @@
--- Combustion metrics per operating point and fuel (paper §5.1): IMEP, pmax, max pressure-rise rate, burn points and duration, COV of IMEP, energy closure; injection timing, ignition delay and combustion noise (issue 14); repeats averaged (noise levels as an energy mean).
+-- Combustion metrics per operating point and fuel (paper §5.1): IMEP, pmax, max pressure-rise rate, burn points and duration, COV of IMEP, energy closure; injection timing, ignition delay and combustion noise; repeats averaged (noise levels as an energy mean).
 SELECT
     campaign,
     op,

@@ -1,4 +1,4 @@
--- Cylinder balance per measurement (every cylinder, issue 14): IMEP of each indicated cylinder compared across cylinders: spread (max - min), sample standard deviation and COV (std / abs(mean)), with the weakest and strongest cylinder; measurements with one indicated cylinder show n_cylinders = 1 and no spread.
+-- Cylinder balance per measurement (every indicated cylinder): IMEP of each indicated cylinder compared across cylinders: spread (max - min), sample standard deviation and COV (std / abs(mean)), with the weakest and strongest cylinder; measurements with one indicated cylinder show n_cylinders = 1 and no spread.
 SELECT
     campaign,
     measurement,
