@@ -1,4 +1,4 @@
-"""The layout's guard-rails (issue 12): the import contracts of ``.importlinter`` hold (pipelines/
+"""The layout's guard-rails: the import contracts of ``.importlinter`` hold (pipelines/
 pure science, assets/storage/ without Dagster, pipelines.synthetic only for the CLI, the demo and
 the tests, no import cycles), each known break they ignore says which edge it is, the type check's
 baseline (scripts/typecheck.py, run by make lint, not here) only shrinks, every package

@@ -134,7 +134,7 @@ def test_schedule_covers_every_known_measurement(instance) -> None:
         )
 
 
-# ------------------------------------------------------------------------------ issue 16
+# --------------------------------------------------------------------- the sensor switched on
 
 
 def _settings(landing: Path) -> CyclebenchSettings:

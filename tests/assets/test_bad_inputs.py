@@ -1,4 +1,4 @@
-"""Bad bench input is set aside with its reason and never costs a good measurement (issue 7).
+"""Bad bench input is set aside with its reason and never costs a good measurement.
 
 A copy of the shared synthetic campaign (tests/conftest.py: two OPs x DF100, DF70 plus their
 motored recordings), processed once by `cyclebench run`, is the good state. Then more than 25

@@ -1,4 +1,4 @@
-"""One bad file stops only its own measurement (issue 13, parts 1 and 4).
+"""One bad file stops only its own measurement.
 
 Beside the hostile-input suite of ``test_bad_inputs.py`` (same good campaign, same assertions):
 the inputs that once escaped the contract's rules as unexpected exceptions and failed the whole

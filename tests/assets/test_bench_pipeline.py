@@ -131,7 +131,7 @@ def test_imep_sr_and_flows_recovered(run: dict) -> None:
 
 
 def test_fuel_burn_columns_and_motored_rows(run: dict) -> None:
-    """Issue 14: the fuel burn beside the net analysis in both views, lambda from the logged
+    """The fuel burn beside the net analysis in both views, lambda from the logged
     flows, and NaN burn angles and FMEP on motored rows (per measurement and per cycle)."""
     wh = run["wh"]
     rows = query(

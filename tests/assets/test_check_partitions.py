@@ -1,4 +1,4 @@
-"""Asset checks evaluated per partition in a batched run (issue 16): ``cyclebench run`` processes a
+"""Asset checks evaluated per partition in a batched run: ``cyclebench run`` processes a
 small campaign in one run over all its measurements, one of which has an implausible torque
 that ``imep_consistent_with_torque`` catches (FMEP = IMEP - BMEP below its 0.3 bar floor) but
 the plausibility gate does not set aside (its floor is -0.2 bar). Read back from the Dagster

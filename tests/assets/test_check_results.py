@@ -1,5 +1,5 @@
 """Asset checks say which measurement broke them: each evaluation of a per-measurement check carries
-``per_measurement`` = {"<campaign>/<measurement>": passed} beside the run's verdict (issue 13)."""
+``per_measurement`` = {"<campaign>/<measurement>": passed} beside the run's verdict."""
 
 from __future__ import annotations
 

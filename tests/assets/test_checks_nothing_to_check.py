@@ -1,4 +1,4 @@
-"""A check with nothing to check passes with ``skipped`` saying why, never fails (issue 16): a run
+"""A check with nothing to check passes with ``skipped`` saying why, never fails: a run
 without a motored recording no longer turns ``combustion_metrics`` red, nor a run over a motored
 recording alone ``burn_order``; with something to check each still judges it."""
 

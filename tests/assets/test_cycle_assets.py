@@ -121,8 +121,8 @@ def test_coverage_counts_each_ops_cell_as_the_clustering_did(warehouse: Path) ->
 
 
 def test_op_selection_artefacts(warehouse: Path) -> None:
-    """Issue 15 §3: the error table (paper grid at four steps and k-medoids, N = 3..15, four
-    species), the figure, and the optimised OPs covering every counted second."""
+    """The OP-selection study: the error table (paper grid at four steps and k-medoids,
+    N = 3..15, four species), the figure, and the optimised OPs covering every counted second."""
     err = pl.read_parquet(warehouse / "op_selection_error" / "data.parquet")
     assert set(err["species"].unique()) == {"fuel", "co2", "nox", "co"}
     assert set(err["method"].unique()) == {"grid", "pam_time"}

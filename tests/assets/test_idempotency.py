@@ -1,4 +1,4 @@
-"""Re-running an asset on the same inputs writes the same bytes (issue 7, Faults).
+"""Re-running an asset on the same inputs writes the same bytes.
 
 Here: the warehouse write path (IO manager through real Dagster materialisations, and the view
 file's catalogue) and the set-aside list. The real pipeline's artefacts are checked byte for byte

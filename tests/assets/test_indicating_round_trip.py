@@ -1,4 +1,4 @@
-"""Issue 14 part 2 end to end on the shared processed campaign (tests/conftest.py): the synthetic
+"""Indicating end to end on the shared processed campaign (tests/conftest.py): the synthetic
 bench writes an injector-current channel with a known start and duration (truth.toml), and the
 warehouse's combustion metrics recover them; noise, cycle statistics and sensor diagnostics are in
 the views, and the report draws each fired measurement's cycle figure."""

@@ -1,4 +1,4 @@
-"""The warehouse follows the landing (issue 13 §3).
+"""The warehouse follows the landing.
 
 End to end (``cyclebench run`` in a subprocess): a small campaign is processed; then one fired
 measurement is deleted, another renamed, and entries that used to be skipped without a word land

@@ -1,4 +1,4 @@
-"""The landing as the warehouse sees it (issue 13 §3), without running a pipeline: which entries
+"""The landing as the warehouse sees it, without running a pipeline: which entries
 become measurements, which are refused with which rule, which warehouse rows a removed
 measurement loses, and that an emptied or unmounted landing removes nothing."""
 

@@ -1,5 +1,4 @@
-"""Implausible bench data is set aside by the plausibility gates before it reaches a table (issue 13,
-part 2).
+"""Implausible bench data is set aside by the plausibility gates before it reaches a table.
 
 One small synthetic campaign (OP p1, DF100 and DF80, plus its motored recording) is processed once;
 then more than 25 copies of its measurements, each with one physically implausible defect (a unit

@@ -1,4 +1,4 @@
-"""The query-ergonomics views (issue 16): ``change_vs_df100_wide``, ``measurements`` and
+"""The query-ergonomics views: ``change_vs_df100_wide``, ``measurements`` and
 ``fuel_blends`` on small hand-made artefacts, checked against values computed by hand (as in
 tests/assets/test_sql_queries.py); the view comments that explain the fuel labels; and the view
 file written for other tools: ``warehouse.duckdb`` in a storage version the DuckDB 1.x command

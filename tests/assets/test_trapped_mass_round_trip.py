@@ -1,4 +1,4 @@
-"""Issue 14 part 1 end to end on the shared processed campaign (tests/conftest.py): the trapped
+"""Trapped mass end to end on the shared processed campaign (tests/conftest.py): the trapped
 mass and IVC temperature the combustion stage derives from the logged air flow (plus the LPG
 flow and the logged EGR rate) against the synthetic bench's truth (truth.toml: the trapped mass
 its forward model burned, its IVC state; truth_cycles.parquet: the true mean pressure)."""

@@ -1,4 +1,4 @@
-"""Errors a person can act on (issue 13 §5): each ends in one line naming the file or setting and
+"""Errors a person can act on: each ends in one line naming the file or setting and
 the fix, exit status 2, and no traceback.
 
 The full disk and the read-only warehouse are simulated in the `cyclebench` process itself: the

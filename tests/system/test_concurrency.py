@@ -1,4 +1,4 @@
-"""Ad hoc read-only DuckDB queries while the pipeline rewrites the warehouse (issue 7, Faults).
+"""Ad hoc read-only DuckDB queries while the pipeline rewrites the warehouse.
 
 A reader process queries ``warehouse.duckdb`` in a loop, the way ``cyclebench sql`` does
 (``connect_read_only`` + ``query_frame``: a fresh read-only connection per query) and over one

@@ -1,4 +1,4 @@
-"""Atomic warehouse writes under SIGKILL (issue 7, Faults).
+"""Atomic warehouse writes under SIGKILL.
 
 A real materialisation (Dagster runs through the project's warehouse IO manager, then the DuckDB
 view rebuild; ``tests/warehouse_writer.py``) rewrites a warehouse that holds a complete version 0,

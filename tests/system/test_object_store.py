@@ -4,7 +4,7 @@ half (``drive_cycle_job``: the UPath IO manager) and one motored measurement of 
 (the per-measurement writer) run through ``dagster job execute``; what lands in the bucket must
 equal, frame for frame, the same jobs run into a local folder.
 
-The DuckDB views of an object-store warehouse (issue 16): built in memory over the bucket with
+The DuckDB views of an object-store warehouse: built in memory over the bucket with
 the warehouse's own fsspec filesystem registered with DuckDB (no httpfs extension, which is
 downloaded at run time and not reachable here), written as ``<warehouse>/views.sql``, and
 queried read-only by ``cyclebench sql --warehouse s3://...``. Polars reads the Parquet from S3

@@ -1,4 +1,4 @@
-"""Security (issue 7): servers bind 127.0.0.1 unless configured; ``cyclebench sql`` opens the
+"""Security: servers bind 127.0.0.1 unless configured; ``cyclebench sql`` opens the
 warehouse read-only and can neither write nor read or attach files elsewhere; names from the
 landing folder never become paths outside it; symlinks out of it are refused."""
 
@@ -70,7 +70,7 @@ def test_ui_binds_localhost_unless_configured(
         (cmd,) = launched
         assert cmd[cmd.index("-h") + 1] == host
     assert cli.build_parser().parse_args(["ui"]).host == "127.0.0.1"
-    # another address without --allow-remote: refused before anything starts (issue 16)
+    # another address without --allow-remote: refused before anything starts
     launched.clear()
     assert cli.main(["ui", "--warehouse", str(tmp_path), "--host", "0.0.0.0"]) == 2
     assert launched == []

@@ -1,5 +1,5 @@
 """``cyclebench sql`` reads the warehouse's artefacts, never the Dagster instance under
-``<warehouse>/.dagster`` (issue 16): every trick to reach it (absolute, relative and ``..``
+``<warehouse>/.dagster``: every trick to reach it (absolute, relative and ``..``
 paths, globs, names built by string functions, symlinks, ``read_text``/``read_csv``/``read_blob``,
 ATTACH) is refused with a one-line error naming the rule; the artefacts stay readable."""
 

@@ -1,4 +1,4 @@
-"""The one switch, for real (issue 16): ``cyclebench ui`` over a warehouse that ``cyclebench run``
+"""The one switch, for real: ``cyclebench ui`` over a warehouse that ``cyclebench run``
 built (the shared processed campaign, copied), ``landing_sensor`` switched on through GraphQL as
 docs/operations.md says (and nothing else), then a new measurement copied into the landing. The
 sensor must start nothing for what is already processed, one ``bench_job`` run for the new

@@ -1,4 +1,4 @@
-"""Who may reach the UI (issue 16): ``cyclebench ui`` refuses a non-loopback ``--host`` without
+"""Who may reach the UI: ``cyclebench ui`` refuses a non-loopback ``--host`` without
 ``--allow-remote`` and says why with it; the reverse proxy of docs/deploy.md passes ``nginx -t``
 and, served on a loopback port in front of a stand-in upstream, refuses requests without
 credentials and passes those with them."""

@@ -283,7 +283,7 @@ def test_materialisation_metadata_read_back(ui: tuple[str, dict], launched: dict
     assert meta["min_valid_cycles"]["intValue"] >= N_CYCLES - 6
     # the pegging error the check judges, as the asset itself reported it
     assert 0.0 <= meta["max_peg_error_bar"]["floatValue"] <= 0.05
-    # the measurement's own figures on its partition (issue 16): its valid cycles, the
+    # the measurement's own figures on its partition: its valid cycles, the
     # partition's row count (720 deg at 0.1 deg) and column schema
     assert meta["valid_cycles"]["intValue"] == meta["min_valid_cycles"]["intValue"]
     assert meta["dagster/row_count"]["intValue"] == 7200

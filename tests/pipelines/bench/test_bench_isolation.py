@@ -1,4 +1,4 @@
-"""Issue 13, part 1: inputs that used to escape the contract's rules as unexpected exceptions
+"""Isolation: inputs that used to escape the contract's rules as unexpected exceptions
 (numba typing errors, file-name-too-long, division by zero) are converted or refused by a rule."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Each plausibility gate of pipelines.bench.plausibility trips on implausible data with its rule,
-names the value and the allowed range, and lets plausible data through (issue 13, part 2)."""
+names the value and the allowed range, and lets plausible data through."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Every cylinder (issue 14): the campaign's firing order and TDC offsets, the readers' extra
+"""Every cylinder: the campaign's firing order and TDC offsets, the readers' extra
 ``pressure_<k>`` channels and the per-cylinder analysis against a synthetic bench whose cylinders
 are the indicated one's mean cycle, phase-shifted by their firing offsets and scaled by known IMEP
 factors (truth: IMEP is linear in pressure, pipelines/synthetic/cylinders.py)."""

@@ -2,7 +2,7 @@
 caloric laws and wall-heat correlations (tests/pipelines/combustion/forward_models.py), over
 lambda 1.3-4 and 1,000-4,000 rpm: CA10 within 1.0 deg, CA50 within 0.5 deg, CA90 within 1.5
 deg, the heat within 3 % of the truth, SOC (a threshold of the rate) within 1 deg after the
-Wiebe start (issue 14, part 1), by the numpy reference and by the kernel."""
+Wiebe start, by the numpy reference and by the kernel."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Start of combustion and ignition delay on the synthetic bench's forward model (issue 14,
-part 1): the bench burns a double Wiebe from a known start and opens its injector a
+"""Start of combustion and ignition delay on the synthetic bench's forward model:
+the bench burns a double Wiebe from a known start and opens its injector a
 Hardenberg-Hase delay plus an opening delay before it (pipelines.synthetic.injector.injection_plan);
 the truth's ignition delay is SOC_true - SOI = the Wiebe start - SOI. The analysis's SOC (a threshold
 of 2 % of the peak fuel-burn rate) lags the start by the double Wiebe's own rise to that rate,

@@ -1,4 +1,4 @@
-"""How well N operating points stand for the cycle (pipelines.cycle.op_selection, issue 15 §3):
+"""How well N operating points stand for the cycle (pipelines.cycle.op_selection):
 the N-OP estimate on an analytic map against the per-second integral by hand, the weighted
 k-medoids against brute force, and the goal on the demo vehicle and three GTR 15 suite vehicles."""
 
@@ -254,9 +254,10 @@ def _suite_trace(case: int) -> tuple[pl.DataFrame, float, float, ReferenceEngine
     ],
 )
 def test_optimised_selection_beats_the_paper_grid(which: str | int) -> None:
-    """The goal of issue 15 §3: the time-weighted k-medoids set is more accurate (largest
-    |error| over fuel, CO2, NOx, CO) than the paper-grid set with the same number of points (the
-    vehicle's N) and with fewer points (N - 2) at least as accurate as the grid with N."""
+    """The goal of the weighted k-medoids selection: the time-weighted k-medoids set is more
+    accurate (largest |error| over fuel, CO2, NOx, CO) than the paper-grid set with the same
+    number of points (the vehicle's N) and with fewer points (N - 2) at least as accurate as the
+    grid with N."""
     tr, dn, dt, engine, n_ops = _demo_trace() if which == "demo" else _suite_trace(int(which))
     err = op_selection_error(
         tr, load_engine_map(), dn, dt, engine=engine, n_range=(n_ops - 2, n_ops),

@@ -1,5 +1,5 @@
-"""The vehicle TOML refuses unknown keys (typos) and implausible values with the file and the key
-(issue 13, part 2); the bundled vehicles still load."""
+"""The vehicle TOML refuses unknown keys (typos) and implausible values with the file and the key;
+the bundled vehicles still load."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Each plausibility gate of pipelines.exhaust.plausibility trips on implausible analyzer or scale
-data with its rule and the allowed range, and lets plausible data through (issue 13, part 2)."""
+data with its rule and the allowed range, and lets plausible data through."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 13, part 1: scale logs that once escaped as ValueError ("fuel flows must be >= 0") or
+"""Isolation: scale logs that once escaped as ValueError ("fuel flows must be >= 0") or
 ZeroDivisionError (carbon balance of no fuel) are refused with a rule naming fuel_scales.csv."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Outputs fit for papers (issue 16): every figure at 300 dpi as PNG and also as SVG and PDF,
+"""Outputs fit for papers: every figure at 300 dpi as PNG and also as SVG and PDF,
 its title a caption beside it (not drawn into the image), legends outside the data, error bars
 explained in the caption; report tables under human headers with units, rounded per quantity
 from the units table, split when wider than a page."""

@@ -214,8 +214,8 @@ def test_change_summary_compacts_the_long_sql_answer() -> None:
 
 
 def test_op_selection_section_computes_its_paragraph_from_the_table() -> None:
-    """Issue 15 §3 section: the paper grid is the grid at the step the k-medoids rows carry; the
-    paragraph names the grid's best |error| and the fewest k-medoids points that reach it."""
+    """The OP-selection section: the paper grid is the grid at the step the k-medoids rows carry;
+    the paragraph names the grid's best |error| and the fewest k-medoids points that reach it."""
     from pipelines.report.findings import op_selection_summary
     from pipelines.report.render import render_markdown
 

@@ -91,7 +91,7 @@ def test_tdms_as_ni_writes_it_with_360_pulses_per_index(campaign: Path, truth: d
     for name in ("p7_DF100", "motored_1315"):
         f = TdmsFile.read(campaign / name / "pressure.tdms")
         g = f["capture"]
-        # the contract's channels, and the optional injector current (issue 14)
+        # the contract's channels, and the optional injector current
         names = ["pressure", "encoder_a", "encoder_z", "injection"]
         assert [c.name for c in g.channels()] == names
         t = truth["measurements"][name]
