@@ -4,6 +4,8 @@
   non-raw Python string turns ``\\f`` and ``\\v`` of LaTeX into form feed and vertical tab, and
   ``\\frac`` then renders as "rac".
 - No Markdown file names an issue number, or points outside the repository.
+- No .py, .sql or .toml file of the code folders, nor the top-level configuration, names an
+  issue number (its comments and docstrings are read as the docs are).
 - Every math span of docs/method.md has balanced braces, paired ``\\left``/``\\right`` and
   ``\\begin``/``\\end``, and no LaTeX command that lost its backslash.
 - README.md stays short (under 220 lines), links only to files of the repository, and names the
@@ -41,6 +43,11 @@ BARE_COMMAND = re.compile(r"(?<![\\A-Za-z])(?:" + "|".join(COMMANDS) + r"|rac|ar
 PLACEHOLDERS = ("<", "*", "{", "NAME", "DIR", "FILE")
 TOP_FOLDERS = ("docs/", "pipelines/", "assets/", "sql/", "benchmarks/", "scripts/", "tests/")
 TOP_FOLDERS += ("cyclebench/", ".ci/")
+# the folders (sql/ is a link to assets/storage/sql/) and files whose source and configuration name
+# no issue number
+SOURCE_FOLDERS = ("assets", "pipelines", "cyclebench", "tests", "benchmarks", "scripts")
+SOURCE_SUFFIXES = ("py", "sql", "toml")
+TOP_CONFIGURATION = ("pyproject.toml", "Makefile", ".importlinter", ".pre-commit-config.yaml")
 # dated records: they name files as they were when the figure or the change was taken
 DATED = ("CHANGELOG.md", "docs/benchmarks.md")
 
@@ -61,6 +68,31 @@ def markdown_files() -> list[Path]:
         files = [path for path in REPO.rglob("*.md") if not _generated_or_hidden(path)]
     files = sorted(path for path in files if path.is_file())
     assert {README, METHOD, CHANGELOG} <= set(files)
+    return files
+
+
+def source_files() -> list[Path]:
+    """The .py, .sql and .toml files of the code folders and the top-level configuration files
+    (git's list; without git, the same folders' files on disk but generated and hidden ones)."""
+    patterns = [f"{folder}/*.{ext}" for folder in SOURCE_FOLDERS for ext in SOURCE_SUFFIXES]
+    listed = ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard", "--"]
+    try:
+        done = subprocess.run(
+            [*listed, *patterns], cwd=REPO, capture_output=True, check=True, timeout=60
+        )
+        files = [REPO / name for name in done.stdout.decode().split("\0") if name]
+    except (OSError, subprocess.SubprocessError):
+        files = [
+            path
+            for folder in SOURCE_FOLDERS
+            for ext in SOURCE_SUFFIXES
+            for path in (REPO / folder).rglob(f"*.{ext}")
+            if not _generated_or_hidden(path)
+        ]
+    files += [REPO / name for name in TOP_CONFIGURATION]
+    files = sorted({path for path in files if path.is_file()})
+    sql = REPO / "assets" / "storage" / "sql" / "measurements.sql"
+    assert {Path(__file__).resolve(), sql} <= set(files)
     return files
 
 
@@ -144,11 +176,26 @@ def test_no_markdown_file_holds_a_control_character() -> None:
 
 
 def test_no_markdown_file_names_an_issue_number() -> None:
-    """The docs say what a change is, not which ticket asked for it ("issue 13", "#16")."""
+    """The docs say what a change is, not which ticket asked for it ("issue N", "#N")."""
     issue = re.compile(r"\bissues?[ -]?\d+|(?<![\w&/])#\d+\b", re.I)
     found = [
         f"{path.relative_to(REPO)}:{number}: {match.group(0)}"
         for path in markdown_files()
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
+        for match in issue.finditer(line)
+    ]
+    assert not found, "\n".join(found)
+
+
+def test_no_source_file_names_an_issue_number() -> None:
+    """Comments, docstrings, SQL view descriptions and configuration say what a thing is, not which
+    ticket asked for it ("issue N", "issue N §M", "(#N)"): every .py, .sql and .toml file of the
+    code folders (sql/ is assets/storage/sql/) and the top-level configuration files."""
+    # a quote before "#" is a colour in a string literal ("#999"), not a ticket
+    issue = re.compile(r"\bissues?[ -]?\d+|(?<![\w&/\"'])#\d+\b", re.I)
+    found = [
+        f"{path.relative_to(REPO)}:{number}: {match.group(0)}"
+        for path in source_files()
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
         for match in issue.finditer(line)
     ]
