@@ -10,6 +10,7 @@ measurement fails with the reader's message instead (:mod:`assets.per_measuremen
 """
 
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import dagster as dg
@@ -480,6 +481,34 @@ def campaign_tdc_deg(settings: CyclebenchSettings, campaign: Campaign, domain: s
     return campaign_tdc(settings, campaign, domain).deg
 
 
+def campaign_tdc_memo(settings: CyclebenchSettings) -> Callable[[Campaign, str], TdcReference]:
+    """:func:`campaign_tdc` read once per campaign and domain for the step that calls this: the
+    motored recordings' rows are upstream of the step and do not change while it runs (every
+    measurement of a campaign asked for them again before)."""
+    memo: dict[tuple[str, str], TdcReference] = {}
+    lock = threading.Lock()
+
+    def lookup(campaign: Campaign, domain: str) -> TdcReference:
+        key = (campaign.name, domain)
+        with lock:
+            found = memo.get(key)
+        if found is None:
+            found = campaign_tdc(settings, campaign, domain)
+            with lock:
+                memo[key] = found
+        return found
+
+    return lookup
+
+
+def _repeated_labels(labels: Sequence[str], times: int) -> pl.Series:
+    """Each of ``labels`` repeated ``times`` times, as a categorical column: the distinct labels
+    gathered by integer codes (no Python string per row)."""
+    distinct, codes = np.unique(np.asarray(labels, dtype=object), return_inverse=True)
+    categories = pl.Series(distinct.tolist(), dtype=pl.Utf8).cast(pl.Categorical)
+    return categories.gather(np.repeat(codes.astype(np.uint32), times))
+
+
 # ------------------------------------------------------------------------------ pressure_cycles
 
 
@@ -508,6 +537,7 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
     settings = step.settings
     cfg = config.crank_angle(settings)
     stats: dict[str, list[float]] = {"peg_error_bar": [], "n_cycles": [], "flagged": []}
+    tdc_of = campaign_tdc_memo(settings)
 
     def work(key: str) -> dict[str, float] | None:
         loaded = load_capture(settings, key)
@@ -515,12 +545,12 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
             return None
         campaign, measurement, capture = loaded
         if isinstance(capture, TimeDomainCapture):
-            tdc = campaign_tdc(settings, campaign, "time")
+            tdc = tdc_of(campaign, "time")
             cycles = pressure_cycles_from_capture(
                 capture, measurement, campaign, index_to_tdc_deg=tdc.deg, config=cfg
             )
         else:
-            tdc = campaign_tdc(settings, campaign, "crank")
+            tdc = tdc_of(campaign, "crank")
             cycles = pressure_cycles_from_ca_capture(
                 capture, measurement, campaign, tdc_shift_deg=tdc.deg, config=cfg
             )
@@ -540,9 +570,7 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
             {
                 "cycle": np.repeat(np.arange(1, n + 1, dtype=np.int32), m),
                 "valid": np.repeat(cycles.valid, m),
-                "flag_reason": pl.Series(
-                    np.repeat(np.asarray(cycles.flag_reasons, dtype=object), m), dtype=pl.Utf8
-                ).cast(pl.Categorical),
+                "flag_reason": _repeated_labels(cycles.flag_reasons, m),
                 "crank_deg": np.tile(cycles.crank_deg.astype(np.float32), n),
                 "pressure_bar": cycles.cycles_bar.reshape(-1).astype(np.float32),
                 **_injection_column(cycles.injection_cycles),

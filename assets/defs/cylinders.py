@@ -9,7 +9,7 @@ or a crank-angle capture, gives one row, its indicated cylinder's. The view ``cy
 import dagster as dg
 import polars as pl
 
-from assets.defs.bench import CAPTURES, CaptureConfig, campaign_tdc
+from assets.defs.bench import CAPTURES, CaptureConfig, campaign_tdc_memo
 from assets.defs.combustion import HeatReleaseSettings, analysis_charge, analysis_trapped_charge
 from assets.per_measurement import (
     Step,
@@ -46,6 +46,7 @@ from pipelines.units import PA_PER_BAR
 def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
     settings = step.settings
     cfg = config.crank_angle(settings)
+    tdc_of = campaign_tdc_memo(settings)
 
     def work(key: str) -> dict[str, float] | None:
         if read_partition(settings.warehouse, "pressure_cycles", key) is None:
@@ -55,12 +56,12 @@ def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
             measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2), keep=False
         )
         if isinstance(capture, TimeDomainCapture):
-            tdc = campaign_tdc(settings, campaign, "time")
+            tdc = tdc_of(campaign, "time")
             cycles = cylinder_pressure_cycles(
                 capture, measurement, campaign, index_to_tdc_deg=tdc.deg, config=cfg
             )
         else:
-            tdc = campaign_tdc(settings, campaign, "crank")
+            tdc = tdc_of(campaign, "crank")
             cycles = {
                 campaign.indicated_cylinder: pressure_cycles_from_ca_capture(
                     capture, measurement, campaign, tdc_shift_deg=tdc.deg, config=cfg
