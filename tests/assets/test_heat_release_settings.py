@@ -37,9 +37,7 @@ LAUNCHPAD = {
 
 
 def test_launchpad_keys_types_and_defaults_are_kept() -> None:
-    from dagster._config.pythonic_config import infer_schema_from_config_class
-
-    fields = infer_schema_from_config_class(HeatReleaseSettings).config_type.fields
+    fields = HeatReleaseSettings.to_config_schema().as_field().config_type.fields
     got = {
         name: (f.config_type.key.removeprefix("Noneable."), f.default_value)
         for name, f in fields.items()
