@@ -20,6 +20,7 @@ from pathlib import Path
 import dagster as dg
 from upath import UPath
 
+from assets.environment import check_all
 from assets.executors import executor_from_env
 from assets.io_manager import ParquetWarehouseIOManager
 from assets.resources import CyclebenchSettings
@@ -39,6 +40,9 @@ def load_asset_definitions() -> dg.Definitions:
 
 
 def build_definitions() -> dg.Definitions:
+    """The project's definitions; every environment variable is checked first
+    (:func:`assets.environment.check_all`), so a bad value fails the load with one line naming it."""
+    check_all()
     settings = CyclebenchSettings.from_env()
     resources = dg.Definitions(
         resources={

@@ -28,7 +28,7 @@ import dagster as dg
 from assets import environment
 from pipelines.errors import ConfigError
 
-EXECUTORS = ("in_process", "multiprocess", "dask")
+EXECUTORS = environment.EXECUTORS
 
 
 def _step_on_dask_worker(dependencies: Sequence[Any], payload: bytes) -> list[Any]:
@@ -111,7 +111,7 @@ def executor_from_env() -> dg.ExecutorDefinition:
     if name == "in_process":
         return dg.in_process_executor
     if name == "multiprocess":
-        limit = int(environment.number("CYCLEBENCH_MAX_CONCURRENT"))
+        limit = environment.integer("CYCLEBENCH_MAX_CONCURRENT")
         return dg.multiprocess_executor.configured({"max_concurrent": limit})
     if name == "dask":
         address = environment.value("CYCLEBENCH_DASK_ADDRESS")

@@ -53,8 +53,8 @@ class CyclebenchSettings(dg.ConfigurableResource):
             warehouse=warehouse_root(),
             landing=landing_root(),
             vehicle_file=vehicle_file(),
-            min_cycles=int(environment.number("CYCLEBENCH_MIN_CYCLES")),
-            workers=int(environment.number("CYCLEBENCH_WORKERS")),
+            min_cycles=environment.integer("CYCLEBENCH_MIN_CYCLES"),
+            workers=environment.integer("CYCLEBENCH_WORKERS"),
             settle_s=environment.number("CYCLEBENCH_SETTLE_S"),
         )
 

@@ -130,7 +130,7 @@ def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
 
 @dg.sensor(
     jobs=[bench_job, cross_fuel_job],
-    minimum_interval_seconds=int(environment.number("CYCLEBENCH_SENSOR_INTERVAL_S")),
+    minimum_interval_seconds=environment.integer("CYCLEBENCH_SENSOR_INTERVAL_S"),
     default_status=dg.DefaultSensorStatus.STOPPED,
     description="The one switch for new data. New bench measurements in the landing folder "
     "(settled for CYCLEBENCH_SETTLE_S) -> one bench_job run, ahead of changed ones -> one run "

@@ -18,7 +18,7 @@ from assets import environment
 
 
 def _default_handover_bytes() -> int:
-    """``CYCLEBENCH_HANDOVER_MB`` if set, else a quarter of the machine's memory, at most 4 GiB."""
+    """``CYCLEBENCH_HANDOVER_MB`` (a number >= 0) if set, else a quarter of the machine's memory, at most 4 GiB."""
     if environment.value("CYCLEBENCH_HANDOVER_MB"):
         return int(environment.number("CYCLEBENCH_HANDOVER_MB") * 1024**2)
     try:
