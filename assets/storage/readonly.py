@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -138,9 +138,12 @@ class NeedsViews(Exception):
     :func:`connect_read_only` so that this module never imports the view builder."""
 
 
-def connect_read_only(warehouse: str | Path) -> duckdb.DuckDBPyConnection:
+def connect_read_only(
+    warehouse: str | Path, limits: Mapping[str, str] | None = None
+) -> duckdb.DuckDBPyConnection:
     """A read-only connection to a local warehouse's view file; file access limited to the
-    warehouse's artefacts (:func:`restrict`). Raises :class:`NeedsViews` for an object-store
+    warehouse's artefacts (:func:`restrict`), ``limits`` (e.g. ``memory_limit``,
+    ``temp_directory``) set before the configuration is locked. Raises :class:`NeedsViews` for an object-store
     warehouse or one whose views point to another folder (copied or moved)."""
     text = str(warehouse)
     if "://" in text and not text.startswith("file://"):
@@ -155,10 +158,21 @@ def connect_read_only(warehouse: str | Path) -> duckdb.DuckDBPyConnection:
     if views_point_elsewhere(con, root):
         con.close()
         raise NeedsViews(str(root))
-    return restrict(con, root)
+    return restrict(con, root, limits)
 
 
-def restrict(con: duckdb.DuckDBPyConnection, root: Path) -> duckdb.DuckDBPyConnection:
+def apply_limits(con: duckdb.DuckDBPyConnection, limits: Mapping[str, str] | None) -> None:
+    """``SET name = 'value'`` for each of ``limits`` (DuckDB settings such as ``memory_limit``
+    and ``temp_directory``); done before the configuration is locked."""
+    for name, setting in (limits or {}).items():
+        if not name.isidentifier():
+            raise ValueError(f"not a DuckDB setting: {name!r}")
+        con.execute(f"SET {name} = {sql_literal(setting)}")
+
+
+def restrict(
+    con: duckdb.DuckDBPyConnection, root: Path, limits: Mapping[str, str] | None = None
+) -> duckdb.DuckDBPyConnection:
     """Limit ``con``'s file access to the artefacts of warehouse ``root`` (:func:`readable_entries`)
     and lock its configuration, so an ad hoc query can neither write or attach files nor read the
     Dagster instance or anything outside the warehouse."""
@@ -194,6 +208,7 @@ def restrict(con: duckdb.DuckDBPyConnection, root: Path) -> duckdb.DuckDBPyConne
         con.execute(f"SET allowed_directories = {_list(dirs)}")
     if files:
         con.execute(f"SET allowed_paths = {_list(files)}")
+    apply_limits(con, limits)
     con.execute("SET enable_external_access = false")
     con.execute("SET lock_configuration = true")
     return con

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import re
 import time
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
@@ -256,7 +257,7 @@ def object_store_sources(
 def connect_object_store(
     uri: str, sql_dir: Path = SQL_DIR, report: dict[str, list[str]] | None = None,
     statements: list[str] | None = None, *, read_only: bool = True,
-    listing: compaction.Listing | None = None,
+    listing: compaction.Listing | None = None, limits: Mapping[str, str] | None = None,
 ) -> duckdb.DuckDBPyConnection:  # fmt: skip
     """An in-memory DuckDB connection with the views of object-store warehouse ``uri``
     (``s3://bucket/prefix``): the warehouse's own fsspec filesystem (the one the IO manager
@@ -264,12 +265,14 @@ def connect_object_store(
     (``register_filesystem``), so no DuckDB extension (httpfs) is needed. ``read_only``: file
     access limited to the warehouse prefix, configuration locked (as for a local warehouse).
     ``listing``: the warehouse's objects (:func:`assets.storage.compaction.object_listing`), listed
-    here when None."""
+    here when None. ``limits``: DuckDB settings (``memory_limit``, ``temp_directory``) set before
+    the lock."""
     base = UPath(uri)
     folder = f"{uri.split('://', 1)[0]}://{base.path.rstrip('/')}/"
     con = duckdb.connect(":memory:")
     con.register_filesystem(base.fs)
     _create(con, object_store_sources(uri, listing), sql_dir, report, statements)
+    readonly.apply_limits(con, limits)
     if read_only:
         con.execute(f"SET allowed_directories = [{sql_literal(folder)}]")
         con.execute("SET enable_external_access = false")
@@ -293,26 +296,29 @@ def rebuild_object_store_views(uri: str, sql_dir: Path = SQL_DIR) -> dict[str, l
     return report
 
 
-def connect_read_only(warehouse: str | Path) -> duckdb.DuckDBPyConnection:
+def connect_read_only(
+    warehouse: str | Path, limits: Mapping[str, str] | None = None
+) -> duckdb.DuckDBPyConnection:
     """A read-only connection to the warehouse views (:func:`assets.storage.readonly.connect_read_only`),
     building them first where needed: for a copied or moved warehouse (a restored backup) the view
     file is rebuilt for its folder, or, when the copy cannot be written, built in memory for this
-    connection only; for an object-store warehouse in memory (:func:`connect_object_store`)."""
+    connection only; for an object-store warehouse in memory (:func:`connect_object_store`).
+    ``limits``: DuckDB settings (``memory_limit``, ``temp_directory``) set before the lock."""
     try:
-        return readonly.connect_read_only(warehouse)
+        return readonly.connect_read_only(warehouse, limits)
     except NeedsViews:
         pass
     text = str(warehouse)
     if "://" in text and not text.startswith("file://"):
-        return connect_object_store(text)
+        return connect_object_store(text, limits=limits)
     root = Path(text.removeprefix("file://")).resolve()
     try:
         rebuild_views(root)
-        return readonly.connect_read_only(root)
+        return readonly.connect_read_only(root, limits)
     except OSError:
         con = duckdb.connect(":memory:")
         create_views(con, root)
-        return restrict(con, root)
+        return restrict(con, root, limits)
 
 
 def ensure_view(base_path: object, artefact: str) -> None:
