@@ -17,8 +17,21 @@ import errno
 import importlib
 import os
 import sys
+import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
+
+from assets.environment import (
+    VARIABLES,
+    BadSetting,
+    Integer,
+    MemorySize,
+    Number,
+    Rule,
+    check_all,
+)
 
 # Sub-command modules that register themselves (``register(subparsers)``), owned by their stage.
 COMMAND_MODULES = ("cyclebench.cmd_gearshift", "cyclebench.cmd_synth")
@@ -26,6 +39,43 @@ COMMAND_MODULES = ("cyclebench.cmd_gearshift", "cyclebench.cmd_synth")
 
 class UsageError(Exception):
     """A mistake a person can fix: printed as one line ``cyclebench: ...``, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose mistakes (a bad option value, a missing option) are one line
+    ``cyclebench <command>: argument --x: ...`` and exit status 2, without the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message}; `{self.prog} --help` lists the options\n")
+
+
+def option(rule: Rule) -> Callable[[str], object]:
+    """An argparse ``type`` that parses an option's value by ``rule`` (the rules of
+    :mod:`assets.environment`): a value that breaks it is refused by :class:`Parser` in one line
+    naming the option, the value and the rule."""
+
+    def parse(text: str) -> object:
+        try:
+            return rule.parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{text!r} must be {exc}") from None
+
+    return parse
+
+
+def variable_option(name: str) -> Callable[[str], object]:
+    """An argparse ``type`` for an option that sets environment variable ``name``: the
+    variable's own rule (:data:`assets.environment.VARIABLES`)."""
+    return option(VARIABLES[name].rule)
+
+
+def check_environment() -> None:
+    """Every CYCLEBENCH_* variable checked against its rule before anything starts
+    (:func:`assets.environment.check_all`); a bad one is a :class:`UsageError`."""
+    try:
+        check_all()
+    except BadSetting as exc:
+        raise UsageError(str(exc)) from None
 
 
 WRITE_DENIED = {errno.EROFS, errno.EACCES, errno.EPERM}
@@ -64,8 +114,9 @@ def _set_env(
         os.environ["CYCLEBENCH_LANDING"] = str(landing.resolve())
     if vehicle is not None:
         if not vehicle.is_file():
-            raise SystemExit(f"cyclebench: --vehicle {vehicle}: no such file")
+            raise UsageError(f"--vehicle {vehicle}: no such file; give the path of a vehicle TOML")
         os.environ["CYCLEBENCH_VEHICLE"] = str(vehicle.resolve())
+    check_environment()
 
 
 def _landing(args: argparse.Namespace, demo: bool) -> tuple[Path | None, bool]:
@@ -165,6 +216,26 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_run(args, demo=True)
 
 
+SQL_MEMORY_CAP = 4 * 1024**3
+
+
+def default_sql_memory_limit() -> str:
+    """DuckDB's ``memory_limit`` for ``cyclebench sql``: a quarter of the machine's memory, at
+    most 4 GiB (DuckDB's own default, 80 %, would crowd out the pipeline and the UI)."""
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        physical = SQL_MEMORY_CAP
+    return f"{min(physical // 4, SQL_MEMORY_CAP) // 1024**2}MiB"
+
+
+def default_sql_temp_dir() -> Path:
+    """Where ``cyclebench sql`` lets DuckDB spill a query larger than its memory: a folder of
+    this user's under the system's temporary folder, never inside the warehouse."""
+    user = getattr(os, "getuid", lambda: "user")()
+    return Path(tempfile.gettempdir()) / f"cyclebench-sql-{user}"
+
+
 def cmd_sql(args: argparse.Namespace) -> int:
     # DuckDB and the standard library only: start-up is most of a query's time (docs/benchmarks.md)
     import duckdb
@@ -188,17 +259,28 @@ def cmd_sql(args: argparse.Namespace) -> int:
             return 2
     else:
         query = args.query
-    if args.timeout <= 0:
-        print("cyclebench sql: --timeout must be a positive number of seconds", file=sys.stderr)
-        return 2
     warehouse = args.warehouse or os.environ.get("CYCLEBENCH_WAREHOUSE") or "warehouse"
+    temp_dir = Path(args.temp_dir or default_sql_temp_dir())
+    try:
+        temp_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(
+            f"cyclebench sql: --temp-dir {temp_dir}: cannot create it ({exc.strerror}); give a "
+            "writable folder for DuckDB to spill large queries to",
+            file=sys.stderr,
+        )
+        return 2
+    limits = {
+        "memory_limit": args.memory_limit or default_sql_memory_limit(),
+        "temp_directory": str(temp_dir.resolve()),
+    }
     try:
         try:
-            con = readonly.connect_read_only(warehouse)
+            con = readonly.connect_read_only(warehouse, limits)
         except readonly.NeedsViews:  # moved, or on an object store: build the views (slower)
             from assets.storage import views
 
-            con = views.connect_read_only(warehouse)
+            con = views.connect_read_only(warehouse, limits)
     except (FileNotFoundError, duckdb.PermissionException) as exc:
         print(f"cyclebench sql: {exc}", file=sys.stderr)
         return 2
@@ -322,7 +404,7 @@ def cmd_ui(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="cyclebench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     sub = parser.add_subparsers(dest="command", required=True)
@@ -333,7 +415,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--warehouse", default=None, help="default: ./warehouse")
     demo.add_argument("--landing", default=None, help="default: ./landing (synthetic campaign)")
     demo.add_argument("--vehicle", default=None, help="vehicle TOML (default: bundled Golf IV)")
-    demo.add_argument("--seed", type=int, default=0, help="synthetic bench seed")
+    demo.add_argument(
+        "--seed", type=option(Integer(0)), default=0, help="synthetic bench seed (an integer >= 0)"
+    )
     demo.set_defaults(func=cmd_demo)
 
     run = sub.add_parser("run", help="run the pipeline on your vehicle and bench data")
@@ -348,7 +432,10 @@ def build_parser() -> argparse.ArgumentParser:
         "still there lose their rows; a campaign folder that is gone keeps them",
     )
     run.add_argument(
-        "--min-cycles", type=int, default=None, help="fewest valid cycles per capture (default 150)"
+        "--min-cycles",
+        type=variable_option("CYCLEBENCH_MIN_CYCLES"),
+        default=None,
+        help="fewest valid cycles per capture, >= 1 (default 150)",
     )
     run.add_argument(
         "--prune",
@@ -389,12 +476,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--warehouse", default=None, help="default: $CYCLEBENCH_WAREHOUSE or ./warehouse"
     )
     sql.add_argument("--format", choices=("table", "csv", "json"), default="table")
-    sql.add_argument("--max-rows", type=int, default=50)
+    sql.add_argument(
+        "--max-rows", type=option(Integer(1)), default=50, help="rows --format table shows, >= 1"
+    )
     sql.add_argument(
         "--timeout",
-        type=float,
+        type=option(Number(0, strict=True)),
         default=60.0,
-        help="stop the query after this many seconds (default 60; exit status 2)",
+        help="stop the query after this many seconds, > 0 (default 60; exit status 2)",
+    )
+    sql.add_argument(
+        "--memory-limit",
+        type=option(MemorySize()),
+        default=None,
+        help="DuckDB's memory limit, e.g. 2GiB or 512MB (default: a quarter of the RAM, at most "
+        "4 GiB); a larger query spills to --temp-dir",
+    )
+    sql.add_argument(
+        "--temp-dir",
+        default=None,
+        help="folder DuckDB spills to (default: cyclebench-sql-<uid> in the system's temporary "
+        "folder, never the warehouse)",
     )
     sql.set_defaults(func=cmd_sql)
 
@@ -406,7 +508,9 @@ def build_parser() -> argparse.ArgumentParser:
         default="127.0.0.1",
         help="address to bind (default 127.0.0.1); another one needs --allow-remote",
     )
-    ui.add_argument("--port", type=int, default=3000)
+    ui.add_argument(
+        "--port", type=option(Integer(1, 65535)), default=3000, help="1..65535 (default 3000)"
+    )
     ui.add_argument(
         "--allow-remote",
         action="store_true",
@@ -439,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except UsageError as exc:
+    except (UsageError, BadSetting) as exc:
         print(f"cyclebench: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

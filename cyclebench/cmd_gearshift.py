@@ -31,22 +31,28 @@ def summary_path(out: Path) -> Path:
     return out.with_name(f"{stem}.summary.parquet")
 
 
+def case_numbers(text: str) -> list[int]:
+    """``--cases``: comma-separated case numbers, each an integer >= 1 (``"1,5,9"``); an
+    ``argparse.ArgumentTypeError`` naming the value and the rule otherwise."""
+    try:
+        cases = [int(c) for c in text.split(",") if c.strip()]
+    except ValueError:
+        cases = []
+    if not cases or min(cases) < 1:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be comma-separated case numbers >= 1, e.g. 1,5,9"
+        )
+    return cases
+
+
 def cmd_gearshift(args: argparse.Namespace) -> int:
     from pipelines.cycle.gearshift.suite import load_suite, results_frame, run_case, summary_frame
     from pipelines.errors import BenchDataError
 
-    cases = None
-    if args.cases:
-        try:
-            cases = [int(c) for c in args.cases.split(",") if c.strip()]
-        except ValueError:
-            print(
-                f"--cases must be comma-separated case numbers, got {args.cases!r}", file=sys.stderr
-            )
-            return 2
+    cases: list[int] | None = args.cases
     out = Path(args.out)
     if not out.parent.is_dir():
-        print(f"{out.parent}: no such folder for --out", file=sys.stderr)
+        print(f"cyclebench gearshift: --out {out}: no such folder {out.parent}", file=sys.stderr)
         return 2
     start = time.perf_counter()
     try:
@@ -57,7 +63,10 @@ def cmd_gearshift(args: argparse.Namespace) -> int:
     if cases is not None:
         missing = sorted(set(cases) - {c.case for c in suite})
         if missing:
-            print(f"cases not in {args.suite}/case.txt: {missing}", file=sys.stderr)
+            print(
+                f"cyclebench gearshift: --cases {missing}: not in {args.suite}/case.txt",
+                file=sys.stderr,
+            )
             return 2
     results = {}
     for case in suite:
@@ -81,5 +90,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     p.add_argument("--suite", required=True, help="folder with case.txt, vehicle.txt, ... tables")
     p.add_argument("--out", required=True, help="per-second Parquet file to write")
-    p.add_argument("--cases", default=None, help="comma-separated case numbers (default: all)")
+    p.add_argument(
+        "--cases",
+        type=case_numbers,
+        default=None,
+        help="comma-separated case numbers >= 1 (default: all)",
+    )
     p.set_defaults(func=cmd_gearshift)

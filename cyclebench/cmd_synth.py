@@ -16,6 +16,9 @@ import sys
 import time
 from pathlib import Path
 
+from assets.environment import Integer
+from cyclebench.cli import option
+
 
 def parse_cylinder_factors(text: str) -> dict[int, float]:
     """``"3=0.95,4=1.04"`` -> ``{3: 0.95, 4: 1.04}`` (extra cylinder = its IMEP factor); raises
@@ -30,7 +33,7 @@ def parse_cylinder_factors(text: str) -> dict[int, float]:
         except ValueError:
             raise ValueError(f"--cylinders item {item!r} is not <cylinder>=<IMEP factor>") from None
         if not 0.0 < factor < 10.0:
-            raise ValueError(f"--cylinders item {item!r}: the factor must lie in (0, 10)")
+            raise ValueError(f"--cylinders item {item!r}: the factor must be in (0, 10)")
         out[int(k)] = factor
     return out
 
@@ -42,12 +45,16 @@ def cmd_synth(args: argparse.Namespace) -> int:
     from pipelines.synthetic.writers import PRESSURE_FORMATS
 
     if args.format not in PRESSURE_FORMATS:
-        print(f"--format must be one of {PRESSURE_FORMATS}", file=sys.stderr)
+        print(
+            f"cyclebench synth: --format {args.format!r} must be one of "
+            f"{', '.join(PRESSURE_FORMATS)}",
+            file=sys.stderr,
+        )
         return 2
     if args.operating_points:
         path = Path(args.operating_points)
         if not path.is_file():
-            print(f"{path}: no such operating-points file", file=sys.stderr)
+            print(f"cyclebench synth: --operating-points {path}: no such file", file=sys.stderr)
             return 2
         ops = pl.read_parquet(path)
     else:
@@ -56,7 +63,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
     try:
         cylinders = parse_cylinder_factors(args.cylinders or "")
     except ValueError as exc:
-        print(exc, file=sys.stderr)
+        print(f"cyclebench synth: {exc}", file=sys.stderr)
         return 2
     start = time.perf_counter()
     camp = write_synthetic_campaign(
@@ -82,8 +89,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "synth", help="write a synthetic bench campaign (docs/bench_data.md) with its truth file"
     )
     p.add_argument("--out", required=True, help="landing folder to write the campaign into")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--cycles", type=int, default=160, help="complete cycles per capture")
+    p.add_argument("--seed", type=option(Integer(0)), default=0, help="an integer >= 0")
+    p.add_argument(
+        "--cycles",
+        type=option(Integer(1)),
+        default=160,
+        help="complete cycles per capture, >= 1 (default 160)",
+    )
     p.add_argument("--format", default="tdms", help="tdms | csv | parquet | ca_csv | mf4")
     p.add_argument("--operating-points", default=None, help="Parquet file of operating points")
     p.add_argument("--campaign", default="golf4-ajm-synthetic", help="campaign folder name")
