@@ -4,10 +4,16 @@ cyclebench demo                      the whole pipeline on the bundled defaults 
 cyclebench run --warehouse DIR [--vehicle FILE] [--landing DIR] [--prune]
 cyclebench purge --warehouse DIR --campaign NAME [--campaign NAME ...]
 cyclebench sql "SELECT ..." | --file sql/NAME.sql  [--warehouse DIR] [--format table|csv|json]
+                                     [--timeout S] [--memory-limit 4GiB] [--temp-dir DIR]
 cyclebench ui [--port 3000]          Dagster webserver + daemon on 127.0.0.1
 cyclebench pending --warehouse DIR --landing DIR   what landing_sensor would start now (dry run)
 cyclebench gearshift --suite DIR --out FILE.parquet [--cases 1,5,9]
 cyclebench synth --out DIR [--seed N]
+
+Every option's value is checked by its rule as it is parsed (:func:`option`, the rules of
+:mod:`assets.environment`) and every CYCLEBENCH_* variable before a command starts
+(:func:`check_environment`): a bad one is one line ``cyclebench...: <setting>=<value>: must be
+<rule>; ...`` and exit status 2, as every :class:`UsageError`.
 """
 
 from __future__ import annotations

@@ -206,3 +206,21 @@ def test_sql_has_a_bounded_memory_limit_and_spills_outside_the_warehouse(tmp_pat
     assert given.returncode == 0, given.stderr
     assert given.stdout.splitlines()[1] == f"256.0 MiB,{spill.resolve()}"
     assert spill.is_dir()
+
+
+def test_sql_refuses_a_spill_folder_it_cannot_create(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "a-file").write_text("")
+    line = refused(capsys, "sql", "--temp-dir", str(tmp_path / "a-file" / "spill"), "SELECT 1")
+    assert "--temp-dir" in line and "a-file" in line, line
+
+
+def test_the_code_location_refuses_a_bad_variable_as_it_loads(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from assets.definitions import build_definitions
+
+    monkeypatch.setenv("CYCLEBENCH_EXECUTOR", "threads")
+    with pytest.raises(BadSetting, match=r"CYCLEBENCH_EXECUTOR='threads': must be one of"):
+        build_definitions()
