@@ -20,6 +20,7 @@ from assets.resources import landing_root, warehouse_root
 from assets.sqlite_event_log import ensure_dagster_home
 from assets.storage import views as warehouse_views
 from assets.storage.handover import HAND_OVER
+from assets.storage.health import heal
 
 # INFO shows the steps' own progress lines ("pressure_cycles: 15/35 measurements"); Dagster's
 # engine events are DEBUG and stay hidden.
@@ -121,6 +122,8 @@ def run_pipeline(
     landing = Path(landing_root())
     result = PipelineResult(warehouse=warehouse)
     ensure_dagster_home(warehouse)
+    # a Parquet file that cannot be read (its footer) is set aside and written again below
+    heal(warehouse, progress=progress)
     instance = dg.DagsterInstance.get()
     from assets.definitions import defs
 

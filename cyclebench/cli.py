@@ -40,7 +40,7 @@ from assets.environment import (
 )
 
 # Sub-command modules that register themselves (``register(subparsers)``), owned by their stage.
-COMMAND_MODULES = ("cyclebench.cmd_gearshift", "cyclebench.cmd_synth")
+COMMAND_MODULES = ("cyclebench.cmd_gearshift", "cyclebench.cmd_synth", "cyclebench.cmd_check")
 
 
 class UsageError(Exception):

@@ -6,5 +6,6 @@
 - ``landing``: the landing folder seen from the warehouse;
 - ``processed``: what the warehouse has processed, and what a sensor tick would start;
 - ``views``: the DuckDB file of views over the Parquet files;
-- ``readonly``: read-only access to the views (``cyclebench sql``).
+- ``readonly``: read-only access to the views (``cyclebench sql``);
+- ``health``: unreadable files found, set aside and written again (``cyclebench check``).
 """

@@ -125,7 +125,8 @@ def parquet_options(schema: pa.Schema) -> dict[str, Any]:
     a raw capture 6 % smaller and read about 2.5x faster, written no slower); no min/max
     statistics for dictionary columns (the per-measurement constants, where statistics cost half
     the column's write time and prune nothing the file's folder does not already say). No
-    timestamps: same rows, same bytes."""
+    timestamps: same rows, same bytes. A CRC32 checksum on every page (Parquet's page header
+    ``crc``), so damage inside a page is found (:mod:`assets.storage.health`) instead of read."""
     labels, counters, floats, with_statistics = [], [], [], []
     for f in schema:
         if pa.types.is_integer(f.type):
@@ -140,6 +141,7 @@ def parquet_options(schema: pa.Schema) -> dict[str, Any]:
     encoding |= {name: "BYTE_STREAM_SPLIT" for name in floats}
     return {
         "compression": "zstd",
+        "write_page_checksum": True,  # CRC32 per page: `cyclebench check` finds flipped bytes
         "write_statistics": with_statistics,
         "use_dictionary": labels,
         "column_encoding": encoding,
