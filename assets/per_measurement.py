@@ -45,6 +45,7 @@ from assets.storage.landing import (
     read_rejection,
     record_rejection,
 )
+from assets.storage.processed import step_done
 from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.rules import fail
 from pipelines.errors import BenchDataError
@@ -52,6 +53,9 @@ from pipelines.exhaust.accuracy import UncertaintySpec, uncertainty_spec
 
 GROUP = "bench"
 SINGLE_RUN = dg.BackfillPolicy.single_run()
+STAGES: list[str] = []
+"""The stage of every per-measurement step defined (what
+:data:`assets.storage.processed.BENCH_STEPS` must name)."""
 Work = Callable[[str], dict[str, Any] | None]
 """One measurement's work: its partition key in, its own figures out (its partition page's
 metadata); None when its upstream artefact is missing (set aside earlier)."""
@@ -178,6 +182,8 @@ def for_each_measurement(
             for i, (key, (outcome, err)) in enumerate(zip(keys, outcomes, strict=True), start=1):
                 if err is None:
                     (skipped if outcome is None else done).append(key)
+                    # its partitions of this step are written: the last step commits it
+                    step_done(settings.warehouse, key, stage, context.run_id)
                     own[key] = (
                         dict(outcome)
                         if outcome is not None
@@ -188,6 +194,8 @@ def for_each_measurement(
                     continue
                 record_rejection(settings.warehouse, key, stage, err)
                 purged = purge_measurement(settings.warehouse, key)
+                # set aside: that is its result, committed now (not taken again until a change)
+                step_done(settings.warehouse, key, stage, context.run_id, set_aside=True)
                 context.log.error(
                     f"{stage}: set aside {key}: {err}"
                     + (f" (its partitions of {purged} removed)" if purged else "")
@@ -409,6 +417,7 @@ def per_measurement_asset(
     on what was written and yielded as the step's ``AssetCheckResult``. A run that selects some
     checks without the assets (the UI's "execute check") only evaluates them."""
     stage = stage or specs[0].key.path[-1]
+    STAGES.append(stage)
     specs = [
         spec.replace_attributes(group_name=GROUP, partitions_def=measurement_partitions)
         for spec in specs

@@ -7,7 +7,7 @@ from __future__ import annotations
 import errno
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +69,11 @@ def _execute(
         result.checks[name] = result.checks.get(name, True) and evaluation.passed
         if not evaluation.passed and evaluation.severity == dg.AssetCheckSeverity.WARN:
             result.warned_checks.add(name)
+    if interrupted(run.all_events):
+        progress(
+            f"{job_name}: interrupted ({result.timings_s[job_name]:.1f} s); nothing after it starts"
+        )
+        raise KeyboardInterrupt(job_name)
     environment_error = None
     if not run.success:
         result.success = False
@@ -84,6 +89,27 @@ def _execute(
     if environment_error is not None:
         raise environment_error  # a full or read-only disk: the caller says what to do
     return run.success
+
+
+INTERRUPTS = {"DagsterExecutionInterruptedError", "KeyboardInterrupt"}
+"""What an interrupted step or run fails with: Dagster catches the SIGINT (Ctrl-C) of an
+in-process run, fails the run and returns."""
+
+
+def interrupted(events: Iterable[dg.DagsterEvent]) -> bool:
+    """Whether a run ended because it was interrupted (SIGINT): one of its failures, or the
+    cause of one, is an interrupt (:data:`INTERRUPTS`)."""
+    for event in events:
+        if not (event.is_step_failure or event.is_run_failure):
+            continue
+        err = getattr(event.event_specific_data, "error", None)
+        for _ in range(20):
+            if err is None:
+                break
+            if err.cls_name in INTERRUPTS:
+                return True
+            err = err.cause or err.context
+    return False
 
 
 OS_ERROR = re.compile(r"\[Errno (\d+)\] ([^:\n]+)(?:: '([^'\n]*)')?")
@@ -116,7 +142,11 @@ def run_pipeline(
     tables. The warehouse follows the landing (:func:`register_measurements`): measurements gone
     from a campaign folder lose their rows; with ``prune``, so do campaigns gone altogether (a
     prune that would empty the warehouse, or remove most of it, raises
-    :class:`~assets.partitions.PruneRefused` before removing anything, unless ``force_prune``)."""
+    :class:`~assets.partitions.PruneRefused` before removing anything, unless ``force_prune``).
+
+    A SIGINT (Ctrl-C) stops it: the job running fails as interrupted, and
+    :class:`KeyboardInterrupt` is raised before any later job starts (a measurement the bench run
+    took and did not commit is asked for again: :mod:`assets.storage.processed`)."""
     warehouse = Path(warehouse_root())
     landing = Path(landing_root())
     result = PipelineResult(warehouse=warehouse)

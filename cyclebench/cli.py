@@ -442,6 +442,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"cyclebench: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("cyclebench: interrupted; nothing after it was started", file=sys.stderr)
+        return 130
     except OSError as exc:
         message = describe_os_error(exc)
         if message is None:

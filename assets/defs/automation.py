@@ -44,7 +44,7 @@ from assets.defs.jobs import bench_job, cross_fuel_job
 from assets.partitions import MEASUREMENT_PARTITIONS_NAME, log_removal, measurement_partitions
 from assets.resources import CyclebenchSettings
 from assets.storage.landing import forget_measurement
-from assets.storage.processed import measurement_fingerprint, plan_tick
+from assets.storage.processed import forget_taking, measurement_fingerprint, plan_tick
 
 __all__ = [
     "cross_fuel_after_bench",
@@ -93,6 +93,23 @@ def _started_at(record: dg.RunRecord) -> float:
 
 def _ended_at(record: dg.RunRecord) -> float:
     return record.end_time or record.update_timestamp.timestamp()
+
+
+def bench_runs_in_flight(instance: dg.DagsterInstance) -> list[str]:
+    """The ids of the ``bench_job`` runs queued, starting or running: a measurement one of them
+    took is left to it (:func:`assets.storage.processed.plan_tick`)."""
+    return [
+        r.dagster_run.run_id
+        for r in instance.get_run_records(
+            dg.RunsFilter(job_name=bench_job.name, statuses=IN_FLIGHT)
+        )
+    ]
+
+
+def again_run_key(key: str, fingerprint: str, why: str) -> str:
+    """The run key of a measurement asked for again: one per occasion (the run that did not
+    commit it, the record whose results went missing), so the same occasion runs once."""
+    return f"{key}:{fingerprint}:again:{hashlib.sha256(why.encode()).hexdigest()[:12]}"
 
 
 def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
@@ -147,7 +164,7 @@ def landing_sensor(
     known = context.instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
         landing, settings.warehouse, seen=seen, known=known, settle_s=settings.settle_s,
-        now=time.time(),
+        running=bench_runs_in_flight(context.instance), now=time.time(),
     )  # fmt: skip
     for label, reason in plan.refused:
         context.log.warning(f"not registered: {label}: {reason}")
@@ -155,6 +172,7 @@ def landing_sensor(
     # rows go now; a campaign folder that is gone (unmounted) keeps everything
     for key in plan.gone:
         forget_measurement(settings.warehouse, key)
+        forget_taking(settings.warehouse, key)
         log_removal(settings.warehouse, key, "folder removed from the landing (landing_sensor)")
         context.log.info(f"{key}: folder removed from the landing; its rows are removed")
     requests = []
@@ -164,6 +182,9 @@ def landing_sensor(
         requests.append(_range_request(new_keys, f"new:{digest[:20]}", NEW_PRIORITY))
     for key, fingerprint in plan.changed:
         requests.append(_range_request([key], f"{key}:{fingerprint}"))
+    for key, fingerprint, why in plan.again:
+        context.log.info(f"{key}: asked for again: {why}")
+        requests.append(_range_request([key], again_run_key(key, fingerprint, why)))
     if plan.gone:
         digest = hashlib.sha256("|".join(plan.gone).encode()).hexdigest()[:20]
         requests.append(dg.RunRequest(run_key=f"removed:{digest}", job_name=cross_fuel_job.name))
@@ -202,7 +223,7 @@ def preview_tick(instance: dg.DagsterInstance, settings: CyclebenchSettings) -> 
     known = instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
         settings.landing_path, settings.warehouse, seen=sensor_cursor(instance), known=known,
-        settle_s=settings.settle_s,
+        settle_s=settings.settle_s, running=bench_runs_in_flight(instance),
     )  # fmt: skip
     follow = None if plan.gone else cross_fuel_request(instance)
     cross = (

@@ -36,7 +36,7 @@ from assets.storage.files import (
 )
 from assets.storage.handover import HAND_OVER
 from assets.storage.landing import clear_rejection, load_campaign
-from assets.storage.processed import record_processed_folder
+from assets.storage.processed import take_measurement
 from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import (
     Campaign,
@@ -360,9 +360,10 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
             )
 
     def work(key: str) -> dict[str, float]:
-        # the files as taken now are processed, whatever becomes of them (landing_sensor and
-        # `cyclebench pending` never start them again; a set-aside one waits for a change)
-        record_processed_folder(settings.warehouse, settings.landing_path, key)
+        # taken: processed once every step of the run is done with it (the last one commits
+        # it); until then landing_sensor and `cyclebench pending` ask for it again once this
+        # run is no longer in flight (assets.storage.processed)
+        take_measurement(settings.warehouse, settings.landing_path, key, step.context.run_id)
         clear_rejection(settings.warehouse, key)
         campaign, measurement = measurement_of(settings, key)
         if by_vehicle:

@@ -1,13 +1,27 @@
 """What the warehouse has already processed, and what a ``landing_sensor`` tick would start.
 
-Every bench run records, as it takes a measurement (``raw_captures``), the fingerprint of the
-measurement's files (names, sizes, mtimes, and its campaign's ``campaign.toml``) in
-``<warehouse>/.processed/<hash of key>.json``, whoever started it: ``cyclebench run`` / ``demo``,
-a launch from the UI, the sensor, the schedule. A set-aside measurement is recorded too: it is
-not taken again until one of its files changes. The sensor's cursor is only a cache of this, so
-switching the sensor on over a warehouse built by ``cyclebench demo`` starts nothing for what is
-already there; a warehouse written before these records existed counts a measurement as
-processed when its ``raw_captures`` partition or its set-aside record is newer than its files.
+A measurement counts as processed only once all its results are committed. The rule, whoever
+started the run (``cyclebench run`` / ``demo``, a launch from the UI, the sensor, the schedule):
+
+- ``raw_captures``, as it takes a measurement, forgets its processed record and writes a *taking*
+  record (``<warehouse>/.processed/taking/<hash of key>.json``: the fingerprint of the files as
+  taken and the run's id);
+- every per-measurement step of ``bench_job`` (:data:`BENCH_STEPS`) notes, once it has written
+  that measurement's partitions (or set it aside), that it is done with it in that run;
+- the step that finds every step done in the taking's run writes the processed record
+  (``<warehouse>/.processed/<hash of key>.json``: the fingerprint, and the artefacts that hold a
+  partition of the measurement), last, and removes the taking record. A measurement set aside
+  is committed at once (its result is its set-aside record): it is not taken again until one
+  of its files changes.
+
+So a run killed (or interrupted, or failed) after ``raw_captures`` leaves a taking record and no
+processed record: the sensor and ``cyclebench pending`` ask for the measurement again once that
+run is no longer queued or running. A processed record whose artefacts lost a partition (or, for
+a record from before the artefacts were listed, one without :data:`EVERY_MEASUREMENT`) counts as
+not processed either. The sensor's cursor is only a cache of this, so switching the sensor on
+over a warehouse built by ``cyclebench demo`` starts nothing for what is already there; a
+warehouse written before these records existed counts a measurement as processed when its
+``raw_captures`` partition or its set-aside record is newer than its files.
 
 :func:`plan_tick` is the sensor's whole decision without Dagster (``cyclebench pending`` prints
 it: a dry-run tick).
@@ -51,41 +65,211 @@ def measurement_fingerprint(folder: Path) -> tuple[str, float]:
     return hashlib.sha256("|".join(entries).encode()).hexdigest()[:20], newest
 
 
-def record_processed(warehouse: str, key: str, fingerprint: str) -> None:
-    """Note that the files of ``key`` with ``fingerprint`` were taken by a bench run."""
+BENCH_STEPS = (
+    "raw_captures",
+    "motored_tdc",
+    "pressure_cycles",
+    "heat_release",
+    "combustion_metrics",
+    "cylinder_metrics",
+    "emissions",
+)
+"""The per-measurement steps of ``bench_job`` (by the stage name they record set-asides under):
+a measurement is committed once each of them is done with it in the run that took it."""
+EVERY_MEASUREMENT = (
+    "raw_captures",
+    "pressure_cycles",
+    "pressure_cycle_traces",
+    "combustion_metrics",
+)
+"""Artefacts every measurement that is not set aside has a partition of, motored or fired: what a
+processed record written before the records listed their artefacts is checked against."""
+TAKING_DIR = "taking"
+
+
+def _key_hash(key: str) -> str:
+    return hashlib.sha1(key.encode()).hexdigest()[:16]
+
+
+def _taking_path(warehouse: str, key: str, step: str | None = None) -> UPath:
+    """The taking record of ``key`` (``step`` None) or the note that ``step`` is done with it."""
+    name = _key_hash(key) + (".json" if step is None else f".{step}.done")
+    return UPath(warehouse) / PROCESSED_DIR / TAKING_DIR / name
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+def record_processed(
+    warehouse: str,
+    key: str,
+    fingerprint: str,
+    *,
+    artefacts: Collection[str] | None = None,
+    run_id: str | None = None,
+) -> None:
+    """Note that the files of ``key`` with ``fingerprint`` are processed, their results in
+    ``artefacts`` (by default: every artefact holding a partition of ``key`` now)."""
+    if artefacts is None:
+        artefacts = artefacts_of(warehouse, key)
     record = {
         "key": key,
         "fingerprint": fingerprint,
-        "at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "artefacts": sorted(artefacts),
+        "run_id": run_id,
+        "at": _now(),
     }
     write_bytes_atomic(processed_record_path(warehouse, key), json.dumps(record).encode())
 
 
-def record_processed_folder(warehouse: str, landing: Path, key: str) -> None:
-    """:func:`record_processed` with the fingerprint of the measurement's folder as it is now."""
+def artefacts_of(warehouse: str, key: str) -> list[str]:
+    """The artefacts that hold a partition of ``key`` in the warehouse."""
+    root = UPath(warehouse)
+    if not root.exists():
+        return []
+    return sorted(
+        p.name
+        for p in root.iterdir()
+        if p.is_dir()
+        and not p.name.startswith(".")
+        and (p / partition_folder(key) / PARQUET_FILE).exists()
+    )
+
+
+def take_measurement(warehouse: str, landing: Path, key: str, run_id: str) -> None:
+    """``raw_captures`` takes ``key`` in run ``run_id``: its processed record goes, a taking
+    record with the fingerprint of its files as they are now takes its place (committed by
+    :func:`step_done` once every step is done with it)."""
     _, folder = measurement_dir(landing, key)
-    if folder.is_dir():
-        record_processed(warehouse, key, measurement_fingerprint(folder)[0])
+    if not folder.is_dir():
+        return
+    fingerprint = measurement_fingerprint(folder)[0]
+    for step in BENCH_STEPS:
+        _remove(_taking_path(warehouse, key, step))
+    record = {"key": key, "fingerprint": fingerprint, "run_id": run_id, "at": _now()}
+    write_bytes_atomic(_taking_path(warehouse, key), json.dumps(record).encode())
+    forget_processed(warehouse, key)
 
 
-def forget_processed(warehouse: str, key: str) -> None:
-    path = processed_record_path(warehouse, key)
-    if path.exists():
+def _read_json(path: UPath) -> dict | None:
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def _remove(path: UPath) -> None:
+    try:
         path.unlink()
+    except FileNotFoundError:
+        pass
 
 
-def processed_fingerprints(warehouse: str) -> dict[str, str]:
-    """``{key: fingerprint}`` of every measurement a bench run took."""
-    folder = UPath(warehouse) / PROCESSED_DIR
-    out: dict[str, str] = {}
+def step_done(warehouse: str, key: str, step: str, run_id: str, *, set_aside: bool = False) -> bool:
+    """``step`` is done with ``key`` in run ``run_id`` (its partitions written, or the
+    measurement set aside). Commits the measurement, writing its processed record last, when it
+    is set aside or every step of :data:`BENCH_STEPS` is done with it in the run that took it;
+    True when this call committed it. Steps of other runs (a run that did not take it: a check
+    or a step launched alone from the UI) commit nothing."""
+    taking = _read_json(_taking_path(warehouse, key))
+    if taking is None or taking.get("run_id") != run_id:
+        return False
+    write_bytes_atomic(_taking_path(warehouse, key, step), run_id.encode())
+    if not set_aside:
+        for other in BENCH_STEPS:
+            try:
+                if _taking_path(warehouse, key, other).read_text() != run_id:
+                    return False
+            except OSError:
+                return False
+    # every write of the measurement's results happened before this point in some step: the
+    # later of two steps finishing at once sees both notes, so one of them always commits
+    record_processed(
+        warehouse,
+        key,
+        str(taking["fingerprint"]),
+        artefacts=[] if set_aside else None,
+        run_id=run_id,
+    )
+    forget_taking(warehouse, key)
+    return True
+
+
+def forget_taking(warehouse: str, key: str) -> None:
+    """Remove the taking record of ``key`` and its steps' notes."""
+    _remove(_taking_path(warehouse, key))
+    for step in BENCH_STEPS:
+        _remove(_taking_path(warehouse, key, step))
+
+
+def taking_records(warehouse: str) -> dict[str, dict]:
+    """``{key: taking record}`` of every measurement taken by a run that did not commit it (yet)."""
+    folder = UPath(warehouse) / PROCESSED_DIR / TAKING_DIR
+    out: dict[str, dict] = {}
     if not folder.exists():
         return out
     for path in folder.glob("*.json"):
-        try:
-            record = json.loads(path.read_text())
-            out[str(record["key"])] = str(record["fingerprint"])
-        except (OSError, ValueError, KeyError):
-            continue  # a record being replaced, or not ours: the measurement counts as unseen
+        record = _read_json(path)
+        if record is not None and "key" in record and "run_id" in record:
+            out[str(record["key"])] = record
+    return out
+
+
+def forget_processed(warehouse: str, key: str) -> None:
+    _remove(processed_record_path(warehouse, key))
+
+
+def processed_records(warehouse: str) -> dict[str, dict]:
+    """``{key: processed record}`` of every committed measurement."""
+    folder = UPath(warehouse) / PROCESSED_DIR
+    out: dict[str, dict] = {}
+    if not folder.exists():
+        return out
+    for path in folder.glob("*.json"):
+        record = _read_json(path)  # None: a record being replaced, or not ours: unseen
+        if record is not None and "key" in record and "fingerprint" in record:
+            out[str(record["key"])] = record
+    return out
+
+
+def processed_fingerprints(warehouse: str) -> dict[str, str]:
+    """``{key: fingerprint}`` of every committed measurement."""
+    return {k: str(r["fingerprint"]) for k, r in processed_records(warehouse).items()}
+
+
+def present_partitions(warehouse: str, artefacts: Collection[str]) -> dict[str, set[str]]:
+    """``{artefact: keys holding a partition}``, one listing per artefact folder (not one look-up
+    per measurement: cheap on an object store too)."""
+    root = UPath(warehouse)
+    out: dict[str, set[str]] = {}
+    for artefact in artefacts:
+        keys: set[str] = set()
+        folder = root / artefact
+        if folder.exists():
+            for path in folder.glob(f"campaign=*/measurement=*/{PARQUET_FILE}"):
+                campaign = path.parent.parent.name.removeprefix("campaign=")
+                keys.add(f"{campaign}/{path.parent.name.removeprefix('measurement=')}")
+        out[artefact] = keys
+    return out
+
+
+def missing_results(warehouse: str, records: Mapping[str, dict]) -> dict[str, list[str]]:
+    """``{key: artefacts}`` of committed measurements whose results lost a partition: the
+    artefacts its record lists (:data:`EVERY_MEASUREMENT` for a record from before they were
+    listed). A set-aside measurement (its set-aside record is there) has none to lose."""
+    root = UPath(warehouse)
+    wanted = {
+        key: list(record["artefacts"]) if "artefacts" in record else list(EVERY_MEASUREMENT)
+        for key, record in records.items()
+    }
+    present = present_partitions(warehouse, sorted({a for v in wanted.values() for a in v}))
+    out: dict[str, list[str]] = {}
+    for key, artefacts in wanted.items():
+        lost = [a for a in artefacts if key not in present[a]]
+        if lost and not (root / REJECTIONS_DIR / f"{_key_hash(key)}.json").exists():
+            out[key] = lost
     return out
 
 
@@ -106,14 +290,19 @@ def _processed_before_records(warehouse: str, key: str, newest_mtime: float) -> 
 @dataclass
 class TickPlan:
     """What one ``landing_sensor`` tick does: ``new`` measurements (no partition yet) first, then
-    ``changed`` ones (files differ from what was processed), ``gone`` ones (folder removed from a
-    campaign folder that is still there: rows removed, cross-fuel refreshed). ``settling`` are
-    still being written; ``processed`` counts those already in the warehouse as they are."""
+    ``changed`` ones (files differ from what was processed), ``again`` ones (files as processed,
+    results not all committed: taken by a run that is no longer queued or running, or a result's
+    partition missing; each with why), ``gone`` ones (folder removed from a campaign folder that
+    is still there: rows removed, cross-fuel refreshed). ``settling`` are still being written,
+    ``running`` are being processed by a run in flight; ``processed`` counts those already in
+    the warehouse as they are."""
 
     new: list[tuple[str, str]] = field(default_factory=list)
     changed: list[tuple[str, str]] = field(default_factory=list)
+    again: list[tuple[str, str, str]] = field(default_factory=list)
     gone: list[str] = field(default_factory=list)
     settling: list[str] = field(default_factory=list)
+    running: list[str] = field(default_factory=list)
     refused: list[tuple[str, str]] = field(default_factory=list)
     processed: int = 0
     cursor: dict[str, str] = field(default_factory=dict)
@@ -129,10 +318,14 @@ class TickPlan:
             + (f": {names(self.new)}" if self.new else ""),
             f"changed: {len(self.changed)} -> one bench_job run each"
             + (f": {names(self.changed)}" if self.changed else ""),
+            f"results not all committed: {len(self.again)} -> one bench_job run each"
+            + (f": {'; '.join(f'{k} ({why})' for k, _, why in self.again)}" if self.again else ""),
             f"removed from the landing: {len(self.gone)} -> rows removed, cross_fuel_job"
             + (f": {', '.join(self.gone)}" if self.gone else ""),
             f"already processed as they are: {self.processed}",
         ]
+        if self.running:
+            out.append(f"being processed by a run in flight: {', '.join(self.running)}")
         if self.settling:
             out.append(f"still being written (settle time): {', '.join(self.settling)}")
         out += [f"not registered: {label}: {reason}" for label, reason in self.refused]
@@ -146,15 +339,24 @@ def plan_tick(
     seen: Mapping[str, str],
     known: Collection[str],
     settle_s: float,
+    running: Collection[str] = (),
     now: float | None = None,
 ) -> TickPlan:
     """The sensor's decision over ``landing``: ``seen`` is its cursor (key -> fingerprint),
-    ``known`` the measurement partitions of the instance. A measurement counts as processed when
-    its fingerprint is the cursor's or the warehouse's record (:func:`processed_fingerprints`)."""
+    ``known`` the measurement partitions of the instance, ``running`` the ids of the
+    ``bench_job`` runs queued or in flight. A measurement taken by a run not among ``running``
+    and never committed, or committed with a result's partition missing since, is asked for
+    again (``again``); one taken by a run in flight is left to it. Otherwise it counts as
+    processed when its fingerprint is the cursor's or the warehouse's record
+    (:func:`processed_records`)."""
     now = time.time() if now is None else now
     plan = TickPlan(cursor=dict(seen))
     keys, plan.refused = landing_keys(landing)
-    done = processed_fingerprints(warehouse)
+    records = processed_records(warehouse)
+    done = {k: str(r["fingerprint"]) for k, r in records.items()}
+    taken = taking_records(warehouse)
+    lost = missing_results(warehouse, records) if records else {}
+    in_flight = set(running)
     known_set = set(known)
     for key in keys:
         _, folder = measurement_dir(landing, key)
@@ -162,15 +364,28 @@ def plan_tick(
         if now - newest < settle_s:
             plan.settling.append(key)
             continue  # still being written
+        plan.cursor[key] = fingerprint
+        taking = taken.get(key)
+        if taking is not None and key in known_set:
+            if taking["run_id"] in in_flight:
+                plan.running.append(key)
+            elif fingerprint == taking.get("fingerprint"):
+                why = f"taken by run {taking['run_id']}, which ended without committing it"
+                plan.again.append((key, fingerprint, why))
+            else:
+                plan.changed.append((key, fingerprint))
+            continue
+        if done.get(key) == fingerprint and key in lost:
+            why = f"results missing: {', '.join(lost[key])} (committed {records[key].get('at')})"
+            plan.again.append((key, fingerprint, why))
+            continue
         if fingerprint in (seen.get(key), done.get(key)) or (
             key not in done
             and key in known_set
             and _processed_before_records(warehouse, key, newest)
         ):
-            plan.cursor[key] = fingerprint
             plan.processed += 1
             continue
-        plan.cursor[key] = fingerprint
         (plan.changed if key in known_set else plan.new).append((key, fingerprint))
     purge, _ = removed_keys(warehouse, landing, set(keys), known_set)
     plan.gone = [k for k in purge if not os.path.lexists(landing / k)]

@@ -1,0 +1,79 @@
+"""The processed records: a measurement is committed last, once every per-measurement step of
+the run that took it is done with it; a tick leaves one being taken by a run in flight alone and
+asks again for one a finished run left uncommitted."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from assets.storage.files import partition_path
+from assets.storage.processed import (
+    BENCH_STEPS,
+    measurement_fingerprint,
+    plan_tick,
+    processed_records,
+    step_done,
+    take_measurement,
+    taking_records,
+)
+
+
+def test_bench_steps_are_the_per_measurement_steps() -> None:
+    import assets.definitions  # noqa: F401  (defines every step)
+    from assets.per_measurement import STAGES
+
+    assert sorted(STAGES) == sorted(BENCH_STEPS)
+
+
+def _landing(root: Path, key: str) -> Path:
+    folder = root / "landing" / key
+    folder.mkdir(parents=True)
+    (folder.parent / "campaign.toml").write_text("[engine]\n")
+    for name in ("measurement.toml", "pressure.csv"):
+        (folder / name).write_text(f"{key} {name}\n")
+    old = time.time() - 120
+    for path in [folder.parent / "campaign.toml", *folder.iterdir()]:
+        os.utime(path, (old, old))
+    return root / "landing"
+
+
+def test_the_last_step_commits_and_a_tick_follows_the_runs(tmp_path: Path) -> None:
+    key = "bench7/p6_DF60"
+    landing, wh = _landing(tmp_path, key), str(tmp_path / "wh")
+    take_measurement(wh, landing, key, "run-a")
+    for step in BENCH_STEPS[:-1]:
+        assert not step_done(wh, key, step, "run-a")
+        partition_path(wh, step, key).parent.mkdir(parents=True, exist_ok=True)
+        partition_path(wh, step, key).write_bytes(b"PAR1")
+    assert not step_done(wh, key, BENCH_STEPS[-1], "run-other")  # not the run that took it
+    assert processed_records(wh) == {}
+
+    def tick(running: tuple[str, ...] = ()):
+        return plan_tick(landing, wh, seen={}, known=[key], settle_s=5, running=running)
+
+    assert tick(("run-a",)).running == [key]  # left to the run in flight
+    (again,) = tick().again  # the run ended without committing it
+    assert again[0] == key and "run-a" in again[2]
+
+    assert step_done(wh, key, BENCH_STEPS[-1], "run-a")  # the last one commits
+    record = processed_records(wh)[key]
+    assert record["fingerprint"] == measurement_fingerprint(landing / key)[0]
+    assert record["artefacts"] == sorted(BENCH_STEPS[:-1])
+    assert taking_records(wh) == {}
+    plan = tick()
+    assert plan.processed == 1 and plan.again == []
+
+    partition_path(wh, "heat_release", key).unlink()  # a result lost since
+    (again,) = tick().again
+    assert "results missing: heat_release" in again[2]
+
+
+def test_a_set_aside_measurement_is_committed_at_once(tmp_path: Path) -> None:
+    key = "bench7/motored_1500"
+    landing, wh = _landing(tmp_path, key), str(tmp_path / "wh")
+    take_measurement(wh, landing, key, "run-b")
+    assert step_done(wh, key, "raw_captures", "run-b", set_aside=True)
+    assert processed_records(wh)[key]["artefacts"] == []
+    assert plan_tick(landing, wh, seen={}, known=[key], settle_s=5).processed == 1
