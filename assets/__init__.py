@@ -13,6 +13,7 @@
 - ``executors``: the executors of launched runs;
 - ``pipeline_run``: the whole pipeline in one call (``cyclebench demo`` / ``run``);
 - ``instance``: the Dagster instance the CLI and the UI share (SQLite files, or PostgreSQL);
+- ``run_health``: runs whose process died, marked failed so they block nothing;
 - ``sqlite_event_log``: the older import path of the instance, kept for dagster.yaml files that name it;
 - ``dagster_internals``: the one module on Dagster's private API, with its contract test;
 - ``demo``: the demo's synthetic campaign.

@@ -12,8 +12,12 @@ Two kinds, chosen by ``$CYCLEBENCH_POSTGRES_URL`` each time a cyclebench command
   ``dagster.yaml`` names the variable, never its value (Dagster reads it as the instance loads),
   so the password stays out of the file. ``docs/deploy.md`` says how to set one up.
 
-Both use the queued run coordinator (at most two runs at once) and store the events Dagster
-hands over in batches (``DAGSTER_EVENT_BATCH_SIZE``) as one write.
+Both use the queued run coordinator (at most two runs at once), store the events Dagster
+hands over in batches (``DAGSTER_EVENT_BATCH_SIZE``) as one write, and switch Dagster's run
+monitoring on (done by the daemon ``cyclebench ui`` runs): a run stuck in STARTING for 180 s is
+marked failed, one stuck in CANCELING for 180 s canceled, no run is resumed (the default run
+launcher cannot). A STARTED run whose process died is not seen by it (the default run launcher
+has no run worker health check): :mod:`assets.run_health` marks those failed.
 """
 
 from __future__ import annotations
@@ -38,6 +42,12 @@ run_coordinator:
   config:
     max_concurrent_runs: 2
     dequeue_interval_seconds: 1
+run_monitoring:
+  enabled: true
+  start_timeout_seconds: 180
+  cancel_timeout_seconds: 180
+  max_resume_run_attempts: 0
+  poll_interval_seconds: 30
 """
 
 SQLITE_YAML_TEMPLATE = (

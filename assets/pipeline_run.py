@@ -17,6 +17,7 @@ import polars as pl
 from assets.demo import synthesize_demo_campaign
 from assets.partitions import register_measurements
 from assets.resources import landing_root, warehouse_root
+from assets.run_health import fail_dead_runs, process_tags
 from assets.sqlite_event_log import ensure_dagster_home
 from assets.storage import views as warehouse_views
 from assets.storage.handover import HAND_OVER
@@ -49,8 +50,11 @@ def _execute(
     job = defs.resolve_job_def(job_name)
     started = time.perf_counter()
     try:
+        # the run names this process, so that a kill leaves no run STARTED for ever
+        # (assets.run_health)
+        tags = {**process_tags(), **kwargs.pop("tags", {})}
         run = job.execute_in_process(
-            instance=instance, raise_on_error=False, run_config=PROGRESS, **kwargs
+            instance=instance, raise_on_error=False, run_config=PROGRESS, tags=tags, **kwargs
         )
     finally:
         HAND_OVER.clear()  # what one run's steps handed over is not kept for the next run
@@ -154,6 +158,8 @@ def run_pipeline(
     instance = dg.DagsterInstance.get()
     from assets.definitions import defs
 
+    for line in fail_dead_runs(instance):  # an earlier cyclebench killed: its runs end here
+        progress(line)
     progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
     if not _execute(defs, "drive_cycle_job", instance, result, progress):
         return result

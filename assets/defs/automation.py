@@ -43,6 +43,7 @@ from assets import environment
 from assets.defs.jobs import bench_job, cross_fuel_job
 from assets.partitions import MEASUREMENT_PARTITIONS_NAME, log_removal, measurement_partitions
 from assets.resources import CyclebenchSettings
+from assets.run_health import DIED_TAG, fail_dead_runs
 from assets.storage.landing import forget_measurement
 from assets.storage.processed import forget_taking, measurement_fingerprint, plan_tick
 
@@ -114,15 +115,18 @@ def again_run_key(key: str, fingerprint: str, why: str) -> str:
 
 def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
     """A ``cross_fuel_job`` run when a ``bench_job`` run finished after the newest
-    ``cross_fuel_job`` run started and none is queued or running; else None. (The run storage
+    ``cross_fuel_job`` run started (one whose process died does not count: it is asked for
+    again) and none is queued or running; else None. (The run storage
     keeps creation and update times to the second, the start and end times exactly: those
     decide.)"""
     if instance.get_run_records(
         dg.RunsFilter(job_name=cross_fuel_job.name, statuses=IN_FLIGHT), limit=1
     ):
         return None
-    latest = instance.get_run_records(dg.RunsFilter(job_name=cross_fuel_job.name), limit=1)
-    since = _started_at(latest[0]) if latest else 0.0
+    recent = instance.get_run_records(dg.RunsFilter(job_name=cross_fuel_job.name), limit=50)
+    # one whose process died did not bring the tables up to date (assets.run_health)
+    done = [r for r in recent if DIED_TAG not in r.dagster_run.tags]
+    since = _started_at(done[0]) if done else 0.0
     finished = [
         r
         for r in instance.get_run_records(
@@ -136,7 +140,7 @@ def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
     ]
     if not finished:
         return None
-    after = latest[0].dagster_run.run_id if latest else "none"
+    after = recent[0].dagster_run.run_id if recent else "none"
     newest = max(finished, key=_ended_at)
     return dg.RunRequest(
         run_key=f"cross-fuel:{after}->{newest.dagster_run.run_id}",
@@ -160,6 +164,10 @@ def landing_sensor(
     context: dg.SensorEvaluationContext, settings: CyclebenchSettings
 ) -> dg.SensorResult:
     landing = settings.landing_path
+    # a run whose process died is failed first: it blocks nothing, and what it took is asked
+    # for again below
+    for line in fail_dead_runs(context.instance):
+        context.log.warning(line)
     seen: dict[str, str] = json.loads(context.cursor) if context.cursor else {}
     known = context.instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
@@ -219,7 +227,9 @@ def sensor_cursor(instance: dg.DagsterInstance) -> dict[str, str]:
 
 def preview_tick(instance: dg.DagsterInstance, settings: CyclebenchSettings) -> list[str]:
     """What a ``landing_sensor`` tick would start now, for a person (``cyclebench pending``):
-    the same decision the sensor takes, nothing started, nothing registered, no cursor moved."""
+    the same decision the sensor takes, nothing started, nothing registered, no cursor moved
+    (a run whose process died is marked failed, as the tick would: :mod:`assets.run_health`)."""
+    dead = fail_dead_runs(instance)  # a fact put right, not a start
     known = instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
         settings.landing_path, settings.warehouse, seen=sensor_cursor(instance), known=known,
@@ -235,6 +245,7 @@ def preview_tick(instance: dg.DagsterInstance, settings: CyclebenchSettings) -> 
     )
     return [
         f"landing {settings.landing_path}, warehouse {settings.warehouse}",
+        *dead,
         *plan.lines(),
         cross,
     ]

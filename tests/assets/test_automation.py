@@ -249,3 +249,41 @@ def test_pending_prints_what_a_tick_would_start(tmp_path: Path, capsys, monkeypa
     assert "still being written (settle time): camp/p1_DF80" in out
     assert "cross_fuel_job: no" in out
     assert not (wh / ".processed").exists()  # nothing recorded, nothing started
+
+
+def test_a_run_whose_process_died_is_failed_and_blocks_nothing(instance, tmp_path: Path) -> None:
+    """A cross_fuel_job run left STARTED by a killed cyclebench (its process gone from this
+    host) is marked failed at the next tick, which then requests cross_fuel_job again; a
+    STARTED run of a live process, or of another host, is left alone."""
+    import subprocess
+    import sys
+
+    from assets.run_health import HOST_TAG, PID_TAG, process_tags
+
+    _run(instance, "bench_job", dg.DagsterRunStatus.SUCCESS)
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    dead = dg.DagsterRun(
+        job_name="cross_fuel_job",
+        status=dg.DagsterRunStatus.STARTED,
+        tags={**process_tags(), PID_TAG: gone.stdout.strip()},
+    )
+    instance.add_run(dead)
+    elsewhere = dg.DagsterRun(
+        job_name="bench_job",
+        status=dg.DagsterRunStatus.STARTED,
+        tags={**process_tags(), PID_TAG: gone.stdout.strip(), HOST_TAG: "another-host"},
+    )
+    instance.add_run(elsewhere)
+    alive = dg.DagsterRun(
+        job_name="bench_job", status=dg.DagsterRunStatus.STARTED, tags=process_tags()
+    )
+    instance.add_run(alive)
+    landing = tmp_path / "landing"
+    landing.mkdir()
+    (req,) = _tick(instance, landing, None).run_requests
+    assert req.job_name == "cross_fuel_job"
+    assert instance.get_run_by_id(dead.run_id).status == dg.DagsterRunStatus.FAILURE
+    for run in (elsewhere, alive):
+        assert instance.get_run_by_id(run.run_id).status == dg.DagsterRunStatus.STARTED

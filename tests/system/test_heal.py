@@ -135,3 +135,33 @@ def test_sigint_stops_the_run_and_the_measurements_are_asked_for_again(
         (request,) = [r for r in tick.run_requests if r.job_name == "bench_job"]
         assert request.partition_key == key and ":again:" in (request.run_key or "")
         assert json.loads(tick.cursor or "{}")[key]
+
+
+def test_a_killed_run_is_failed_and_the_sensor_asks_for_its_work_again(
+    landing: Path, tmp_path: Path
+) -> None:
+    """SIGKILL while ``cylinder_metrics`` works: the bench run stays STARTED (nobody is left to
+    end it). A sensor tick marks it failed (its process is gone) and asks again for the three
+    measurements it took and for the cross-fuel job."""
+    result = faulty_run(tmp_path, landing, "SIGKILL", "cylinder_metrics")
+    assert result.returncode == -9, result.stdout[-2000:] + result.stderr[-3000:]
+    (bench,) = runs_of(tmp_path / "wh", "bench_job")
+    assert bench.status == dg.DagsterRunStatus.STARTED
+
+    from assets.defs.automation import landing_sensor
+    from assets.resources import CyclebenchSettings
+
+    settings = CyclebenchSettings(
+        warehouse=str(tmp_path / "wh"), landing=str(landing), settle_s=0.0
+    )
+    with dg.DagsterInstance.from_config(str(tmp_path / "wh" / ".dagster")) as instance:
+        tick = landing_sensor(
+            dg.build_sensor_context(instance=instance, resources={"settings": settings})
+        )
+        run = instance.get_run_by_id(bench.run_id)
+        assert run is not None and run.status == dg.DagsterRunStatus.FAILURE
+    again = sorted(r.partition_key or "" for r in tick.run_requests if r.job_name == "bench_job")
+    assert again == sorted(
+        f"golf4-ajm-synthetic/{m}" for m in ("motored_1690", "p5_DF100", "p5_DF70")
+    )
+    assert [r.job_name for r in tick.run_requests].count("cross_fuel_job") == 1
