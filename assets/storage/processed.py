@@ -14,6 +14,11 @@ started the run (``cyclebench run`` / ``demo``, a launch from the UI, the sensor
   is committed at once (its result is its set-aside record): it is not taken again until one
   of its files changes.
 
+What changed is decided by the names, sizes and mtimes first (the fingerprint), then by the
+contents: the records keep each file's BLAKE2b hash with its inode and ctime, and a file whose
+ctime or inode moved since is hashed again (:func:`content_changed`), so an edit that kept the
+size and restored the mtime is seen, and a tick over settled files reads none of them.
+
 So a run killed (or interrupted, or failed) after ``raw_captures`` leaves a taking record and no
 processed record: the sensor and ``cyclebench pending`` ask for the measurement again once that
 run is no longer queued or running. A processed record whose artefacts lost a partition (or, for
@@ -32,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 import time
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
@@ -50,19 +56,94 @@ from assets.storage.landing import (
 )
 
 
-def measurement_fingerprint(folder: Path) -> tuple[str, float]:
-    """(content fingerprint, newest mtime) of a measurement folder: names, sizes, mtimes of its
-    files and of its campaign's ``campaign.toml`` (a unit or a TDC fixed there reprocesses every
-    measurement of the campaign)."""
-    entries, newest = [], 0.0
+def _files(folder: Path) -> list[tuple[str, Path]]:
+    """(name in the records, path) of the files a measurement's fingerprint covers: its
+    campaign's ``campaign.toml`` (as ``../campaign.toml``) and the files of its folder."""
     campaign_toml = folder.parent / "campaign.toml"
+    out = []
     for p in [campaign_toml, *sorted(folder.iterdir())]:
         if p.is_file():
-            st = p.stat()
-            name = f"../{p.name}" if p == campaign_toml else p.name
-            entries.append(f"{name}:{st.st_size}:{st.st_mtime_ns}")
-            newest = max(newest, st.st_mtime)
+            out.append((f"../{p.name}" if p == campaign_toml else p.name, p))
+    return out
+
+
+def measurement_fingerprint(folder: Path) -> tuple[str, float]:
+    """(fingerprint, newest mtime) of a measurement folder: names, sizes, mtimes of its files
+    and of its campaign's ``campaign.toml`` (a unit or a TDC fixed there reprocesses every
+    measurement of the campaign). The fast first test; :func:`content_changed` the second."""
+    entries, newest = [], 0.0
+    for name, p in _files(folder):
+        st = p.stat()
+        entries.append(f"{name}:{st.st_size}:{st.st_mtime_ns}")
+        newest = max(newest, st.st_mtime)
     return hashlib.sha256("|".join(entries).encode()).hexdigest()[:20], newest
+
+
+_HASHES: dict[tuple, str] = {}
+_HASHES_LOCK = threading.Lock()
+
+
+def file_hash(path: Path, st: os.stat_result | None = None) -> str:
+    """BLAKE2b (128 bits) of a file's bytes, kept in this process while the file's inode, size,
+    mtime and ctime stay the same (so a sensor's ticks hash a file once, not every tick)."""
+    st = st or path.stat()
+    stamp = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    with _HASHES_LOCK:
+        if (held := _HASHES.get(stamp)) is not None:
+            return held
+    digest = hashlib.blake2b(digest_size=16)
+    with path.open("rb") as f:
+        while chunk := f.read(1 << 20):
+            digest.update(chunk)
+    value = digest.hexdigest()
+    with _HASHES_LOCK:
+        if len(_HASHES) > 100_000:
+            _HASHES.clear()
+        _HASHES[stamp] = value
+    return value
+
+
+def file_records(folder: Path) -> dict[str, list]:
+    """``{name: [size, mtime_ns, ctime_ns, inode, content hash]}`` of the files of
+    :func:`measurement_fingerprint`, as the processed record keeps them."""
+    out: dict[str, list] = {}
+    for name, p in _files(folder):
+        st = p.stat()
+        out[name] = [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, file_hash(p, st)]
+    return out
+
+
+def content_changed(folder: Path, recorded: Mapping[str, list]) -> str | None:
+    """The digest of the files' contents when one of them differs from ``recorded`` though names,
+    sizes and mtimes are as recorded (an edit that restored the mtime); None when they are the
+    same.
+
+    The rule: a file whose inode and ctime are as recorded is unchanged without being read
+    (every write moves the ctime, also when the mtime is set back, and nobody can set the ctime
+    back); any other file is hashed and its hash compared (a copy or a restore from a backup has
+    a new ctime and the same bytes: it is read once per process, then its hash is kept). So a
+    tick over settled files reads none of them, and no edit goes unseen."""
+    hashes, changed = [], False
+    for name, p in _files(folder):
+        st = p.stat()
+        held = recorded.get(name)
+        if (
+            held is not None
+            and len(held) == 5
+            and (held[2], held[3])
+            == (
+                st.st_ctime_ns,
+                st.st_ino,
+            )
+        ):
+            hashes.append(f"{name}:{held[4]}")
+            continue
+        value = file_hash(p, st)
+        hashes.append(f"{name}:{value}")
+        changed = changed or held is None or len(held) != 5 or held[4] != value
+    if not changed:
+        return None
+    return hashlib.sha256("|".join(hashes).encode()).hexdigest()[:12]
 
 
 BENCH_STEPS = (
@@ -108,15 +189,18 @@ def record_processed(
     *,
     artefacts: Collection[str] | None = None,
     run_id: str | None = None,
+    files: Mapping[str, list] | None = None,
 ) -> None:
-    """Note that the files of ``key`` with ``fingerprint`` are processed, their results in
-    ``artefacts`` (by default: every artefact holding a partition of ``key`` now)."""
+    """Note that the files of ``key`` with ``fingerprint`` (and ``files``:
+    :func:`file_records`) are processed, their results in ``artefacts`` (by default: every
+    artefact holding a partition of ``key`` now)."""
     if artefacts is None:
         artefacts = artefacts_of(warehouse, key)
     record = {
         "key": key,
         "fingerprint": fingerprint,
         "artefacts": sorted(artefacts),
+        "files": dict(files or {}),
         "run_id": run_id,
         "at": _now(),
     }
@@ -145,9 +229,16 @@ def take_measurement(warehouse: str, landing: Path, key: str, run_id: str) -> No
     if not folder.is_dir():
         return
     fingerprint = measurement_fingerprint(folder)[0]
+    files = file_records(folder)  # read as the run takes them: the hashes of what it processed
     for step in BENCH_STEPS:
         _remove(_taking_path(warehouse, key, step))
-    record = {"key": key, "fingerprint": fingerprint, "run_id": run_id, "at": _now()}
+    record = {
+        "key": key,
+        "fingerprint": fingerprint,
+        "files": files,
+        "run_id": run_id,
+        "at": _now(),
+    }
     write_bytes_atomic(_taking_path(warehouse, key), json.dumps(record).encode())
     forget_processed(warehouse, key)
 
@@ -192,6 +283,7 @@ def step_done(warehouse: str, key: str, step: str, run_id: str, *, set_aside: bo
         str(taking["fingerprint"]),
         artefacts=[] if set_aside else None,
         run_id=run_id,
+        files=taking.get("files"),
     )
     forget_taking(warehouse, key)
     return True
@@ -347,8 +439,9 @@ def plan_tick(
     ``bench_job`` runs queued or in flight. A measurement taken by a run not among ``running``
     and never committed, or committed with a result's partition missing since, is asked for
     again (``again``); one taken by a run in flight is left to it. Otherwise it counts as
-    processed when its fingerprint is the cursor's or the warehouse's record
-    (:func:`processed_records`)."""
+    processed when its fingerprint (names, sizes, mtimes) is the cursor's or the warehouse's
+    record (:func:`processed_records`) and, where the record holds its files' hashes, no content
+    differs (:func:`content_changed`: a file is read only when its ctime or inode moved)."""
     now = time.time() if now is None else now
     plan = TickPlan(cursor=dict(seen))
     keys, plan.refused = landing_keys(landing)
@@ -374,6 +467,19 @@ def plan_tick(
                 plan.again.append((key, fingerprint, why))
             else:
                 plan.changed.append((key, fingerprint))
+            continue
+        if done.get(key) == fingerprint and (
+            edited := content_changed(folder, records[key].get("files") or {})
+            if records[key].get("files")
+            else None
+        ):
+            # names, sizes and mtimes as processed, a content not: an edit that kept them
+            fingerprint = f"{fingerprint}+{edited}"
+            plan.cursor[key] = fingerprint
+            if seen.get(key) != fingerprint:
+                plan.changed.append((key, fingerprint))
+            else:
+                plan.processed += 1  # requested already
             continue
         if done.get(key) == fingerprint and key in lost:
             why = f"results missing: {', '.join(lost[key])} (committed {records[key].get('at')})"

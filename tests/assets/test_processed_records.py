@@ -5,6 +5,7 @@ asks again for one a finished run left uncommitted."""
 from __future__ import annotations
 
 import os
+import shutil
 import time
 from pathlib import Path
 
@@ -77,3 +78,29 @@ def test_a_set_aside_measurement_is_committed_at_once(tmp_path: Path) -> None:
     assert step_done(wh, key, "raw_captures", "run-b", set_aside=True)
     assert processed_records(wh)[key]["artefacts"] == []
     assert plan_tick(landing, wh, seen={}, known=[key], settle_s=5).processed == 1
+
+
+def test_an_edit_that_keeps_size_and_mtime_is_seen(tmp_path: Path) -> None:
+    """The content decides: a file rewritten with the same size and its mtime set back runs
+    again (once); a copy of the landing (new inodes and ctimes, the same bytes) does not."""
+    key = "bench7/p4_DF40"
+    landing, wh = _landing(tmp_path, key), str(tmp_path / "wh")
+    take_measurement(wh, landing, key, "run-c")
+    for step in BENCH_STEPS:
+        step_done(wh, key, step, "run-c")
+    first = plan_tick(landing, wh, seen={}, known=[key], settle_s=5)
+    assert first.processed == 1
+
+    copy = tmp_path / "copy" / "landing"
+    shutil.copytree(landing, copy)  # copy2: the same mtimes, new inodes and ctimes
+    assert plan_tick(copy, wh, seen={}, known=[key], settle_s=5).processed == 1
+
+    pressure = landing / key / "pressure.csv"
+    st = pressure.stat()
+    text = pressure.read_text()
+    pressure.write_text(text.replace("p", "q"))  # same size
+    os.utime(pressure, ns=(st.st_atime_ns, st.st_mtime_ns))
+    plan = plan_tick(landing, wh, seen=first.cursor, known=[key], settle_s=5)
+    ((changed, fingerprint),) = plan.changed
+    assert changed == key and fingerprint.startswith(measurement_fingerprint(landing / key)[0])
+    assert plan_tick(landing, wh, seen=plan.cursor, known=[key], settle_s=5).changed == []
