@@ -183,7 +183,7 @@ def for_each_measurement(
                 if err is None:
                     (skipped if outcome is None else done).append(key)
                     # its partitions of this step are written: the last step commits it
-                    step_done(settings.warehouse, key, stage, context.run_id)
+                    step_done(settings.warehouse, key, stage, context.run.run_id)
                     own[key] = (
                         dict(outcome)
                         if outcome is not None
@@ -195,7 +195,7 @@ def for_each_measurement(
                 record_rejection(settings.warehouse, key, stage, err)
                 purged = purge_measurement(settings.warehouse, key)
                 # set aside: that is its result, committed now (not taken again until a change)
-                step_done(settings.warehouse, key, stage, context.run_id, set_aside=True)
+                step_done(settings.warehouse, key, stage, context.run.run_id, set_aside=True)
                 context.log.error(
                     f"{stage}: set aside {key}: {err}"
                     + (f" (its partitions of {purged} removed)" if purged else "")

@@ -5,18 +5,23 @@
   loop: a new measurement waits for two ticks on its way to the report). A measurement is
   complete when its ``measurement.toml`` and pressure file exist and none of its files changed for
   ``CYCLEBENCH_SETTLE_S`` seconds (default 10). What is already processed is known from the
-  warehouse (:mod:`assets.storage.processed`: every bench run records the fingerprint of the files
-  it took, whoever launched it), so switching the sensor on over a warehouse built by
+  warehouse (:mod:`assets.storage.processed`: a bench run, whoever launched it, records the
+  fingerprint and content hashes of the files it took once every step wrote its results), so
+  switching the sensor on over a warehouse built by
   ``cyclebench run`` / ``demo`` starts nothing for it. New measurements get a dynamic partition and
   one ``bench_job`` run over the new (contiguous) partition range, ahead of the changed ones in the
   run queue (``dagster/priority``), so motored recordings are processed before the fired ones that
   need their TDC; a changed measurement runs again on its own. Run keys are content-derived, so the
-  same files never run twice. A measurement folder deleted from a campaign folder that is still
+  same files never run twice. A measurement taken by a run that ended without committing it
+  (killed, interrupted, failed), or whose results lost a partition, is asked for again on its
+  own, once per occasion. A run whose process died is marked failed first
+  (:mod:`assets.run_health`), so it blocks nothing. A measurement folder deleted from a campaign folder that is still
   there loses its rows and partition; a campaign folder that is gone keeps everything.
   The same sensor keeps the cross-fuel tables and the report up to date: whenever a ``bench_job``
   run (the sensor's, a launch from the UI, the schedule's; succeeded or failed, since a set-aside
   measurement fails its run) finished after the newest ``cross_fuel_job`` run was created, and no
-  ``cross_fuel_job`` run is queued or running, it requests one. That compares run history, not
+  ``cross_fuel_job`` run is queued or running, it requests one (a ``cross_fuel_job`` run whose
+  process died does not count as done). That compares run history, not
   events seen while it was on, so switched on later it catches up at its first tick.
   ``cyclebench pending`` prints what a tick would start (a dry run).
 - ``cross_fuel_after_bench`` / ``cross_fuel_after_bench_failure``: deprecated, kept so that a

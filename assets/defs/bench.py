@@ -363,7 +363,7 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
         # taken: processed once every step of the run is done with it (the last one commits
         # it); until then landing_sensor and `cyclebench pending` ask for it again once this
         # run is no longer in flight (assets.storage.processed)
-        take_measurement(settings.warehouse, settings.landing_path, key, step.context.run_id)
+        take_measurement(settings.warehouse, settings.landing_path, key, step.context.run.run_id)
         clear_rejection(settings.warehouse, key)
         campaign, measurement = measurement_of(settings, key)
         if by_vehicle:
