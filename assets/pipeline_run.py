@@ -7,7 +7,7 @@ from __future__ import annotations
 import errno
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +17,7 @@ import polars as pl
 from assets.demo import synthesize_demo_campaign
 from assets.partitions import register_measurements
 from assets.resources import landing_root, warehouse_root
+from assets.run_health import fail_dead_runs, process_tags
 from assets.sqlite_event_log import ensure_dagster_home
 from assets.storage import views as warehouse_views
 from assets.storage.handover import HAND_OVER
@@ -50,8 +51,11 @@ def _execute(
     job = defs.resolve_job_def(job_name)
     started = time.perf_counter()
     try:
+        # the run names this process, so that a kill leaves no run STARTED for ever
+        # (assets.run_health)
+        tags = {**process_tags(), **kwargs.pop("tags", {})}
         run = job.execute_in_process(
-            instance=instance, raise_on_error=False, run_config=PROGRESS, **kwargs
+            instance=instance, raise_on_error=False, run_config=PROGRESS, tags=tags, **kwargs
         )
     finally:
         HAND_OVER.clear()  # what one run's steps handed over is not kept for the next run
@@ -70,6 +74,11 @@ def _execute(
         result.checks[name] = result.checks.get(name, True) and evaluation.passed
         if not evaluation.passed and evaluation.severity == dg.AssetCheckSeverity.WARN:
             result.warned_checks.add(name)
+    if interrupted(run.all_events):
+        progress(
+            f"{job_name}: interrupted ({result.timings_s[job_name]:.1f} s); nothing after it starts"
+        )
+        raise KeyboardInterrupt(job_name)
     environment_error = None
     if not run.success:
         result.success = False
@@ -85,6 +94,27 @@ def _execute(
     if environment_error is not None:
         raise environment_error  # a full or read-only disk: the caller says what to do
     return run.success
+
+
+INTERRUPTS = {"DagsterExecutionInterruptedError", "KeyboardInterrupt"}
+"""What an interrupted step or run fails with: Dagster catches the SIGINT (Ctrl-C) of an
+in-process run, fails the run and returns."""
+
+
+def interrupted(events: Iterable[dg.DagsterEvent]) -> bool:
+    """Whether a run ended because it was interrupted (SIGINT): one of its failures, or the
+    cause of one, is an interrupt (:data:`INTERRUPTS`)."""
+    for event in events:
+        if not (event.is_step_failure or event.is_run_failure):
+            continue
+        err = getattr(event.event_specific_data, "error", None)
+        for _ in range(20):
+            if err is None:
+                break
+            if err.cls_name in INTERRUPTS:
+                return True
+            err = err.cause or err.context
+    return False
 
 
 OS_ERROR = re.compile(r"\[Errno (\d+)\] ([^:\n]+)(?:: '([^'\n]*)')?")
@@ -117,7 +147,11 @@ def run_pipeline(
     tables. The warehouse follows the landing (:func:`register_measurements`): measurements gone
     from a campaign folder lose their rows; with ``prune``, so do campaigns gone altogether (a
     prune that would empty the warehouse, or remove most of it, raises
-    :class:`~assets.partitions.PruneRefused` before removing anything, unless ``force_prune``)."""
+    :class:`~assets.partitions.PruneRefused` before removing anything, unless ``force_prune``).
+
+    A SIGINT (Ctrl-C) stops it: the job running fails as interrupted, and
+    :class:`KeyboardInterrupt` is raised before any later job starts (a measurement the bench run
+    took and did not commit is asked for again: :mod:`assets.storage.processed`)."""
     warehouse = Path(warehouse_root())
     landing = Path(landing_root())
     result = PipelineResult(warehouse=warehouse)
@@ -127,6 +161,8 @@ def run_pipeline(
     instance = dg.DagsterInstance.get()
     from assets.definitions import defs
 
+    for line in fail_dead_runs(instance):  # an earlier cyclebench killed: its runs end here
+        progress(line)
     progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
     if not _execute(defs, "drive_cycle_job", instance, result, progress):
         return result

@@ -5,18 +5,23 @@
   loop: a new measurement waits for two ticks on its way to the report). A measurement is
   complete when its ``measurement.toml`` and pressure file exist and none of its files changed for
   ``CYCLEBENCH_SETTLE_S`` seconds (default 10). What is already processed is known from the
-  warehouse (:mod:`assets.storage.processed`: every bench run records the fingerprint of the files
-  it took, whoever launched it), so switching the sensor on over a warehouse built by
+  warehouse (:mod:`assets.storage.processed`: a bench run, whoever launched it, records the
+  fingerprint and content hashes of the files it took once every step wrote its results), so
+  switching the sensor on over a warehouse built by
   ``cyclebench run`` / ``demo`` starts nothing for it. New measurements get a dynamic partition and
   one ``bench_job`` run over the new (contiguous) partition range, ahead of the changed ones in the
   run queue (``dagster/priority``), so motored recordings are processed before the fired ones that
   need their TDC; a changed measurement runs again on its own. Run keys are content-derived, so the
-  same files never run twice. A measurement folder deleted from a campaign folder that is still
+  same files never run twice. A measurement taken by a run that ended without committing it
+  (killed, interrupted, failed), or whose results lost a partition, is asked for again on its
+  own, once per occasion. A run whose process died is marked failed first
+  (:mod:`assets.run_health`), so it blocks nothing. A measurement folder deleted from a campaign folder that is still
   there loses its rows and partition; a campaign folder that is gone keeps everything.
   The same sensor keeps the cross-fuel tables and the report up to date: whenever a ``bench_job``
   run (the sensor's, a launch from the UI, the schedule's; succeeded or failed, since a set-aside
   measurement fails its run) finished after the newest ``cross_fuel_job`` run was created, and no
-  ``cross_fuel_job`` run is queued or running, it requests one. That compares run history, not
+  ``cross_fuel_job`` run is queued or running, it requests one (a ``cross_fuel_job`` run whose
+  process died does not count as done). That compares run history, not
   events seen while it was on, so switched on later it catches up at its first tick.
   ``cyclebench pending`` prints what a tick would start (a dry run).
 - ``cross_fuel_after_bench`` / ``cross_fuel_after_bench_failure``: deprecated, kept so that a
@@ -43,8 +48,9 @@ from assets import environment
 from assets.defs.jobs import bench_job, cross_fuel_job
 from assets.partitions import MEASUREMENT_PARTITIONS_NAME, log_removal, measurement_partitions
 from assets.resources import CyclebenchSettings
+from assets.run_health import DIED_TAG, fail_dead_runs
 from assets.storage.landing import forget_measurement
-from assets.storage.processed import measurement_fingerprint, plan_tick
+from assets.storage.processed import forget_taking, measurement_fingerprint, plan_tick
 
 __all__ = [
     "cross_fuel_after_bench",
@@ -95,17 +101,37 @@ def _ended_at(record: dg.RunRecord) -> float:
     return record.end_time or record.update_timestamp.timestamp()
 
 
+def bench_runs_in_flight(instance: dg.DagsterInstance) -> list[str]:
+    """The ids of the ``bench_job`` runs queued, starting or running: a measurement one of them
+    took is left to it (:func:`assets.storage.processed.plan_tick`)."""
+    return [
+        r.dagster_run.run_id
+        for r in instance.get_run_records(
+            dg.RunsFilter(job_name=bench_job.name, statuses=IN_FLIGHT)
+        )
+    ]
+
+
+def again_run_key(key: str, fingerprint: str, why: str) -> str:
+    """The run key of a measurement asked for again: one per occasion (the run that did not
+    commit it, the record whose results went missing), so the same occasion runs once."""
+    return f"{key}:{fingerprint}:again:{hashlib.sha256(why.encode()).hexdigest()[:12]}"
+
+
 def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
     """A ``cross_fuel_job`` run when a ``bench_job`` run finished after the newest
-    ``cross_fuel_job`` run started and none is queued or running; else None. (The run storage
+    ``cross_fuel_job`` run started (one whose process died does not count: it is asked for
+    again) and none is queued or running; else None. (The run storage
     keeps creation and update times to the second, the start and end times exactly: those
     decide.)"""
     if instance.get_run_records(
         dg.RunsFilter(job_name=cross_fuel_job.name, statuses=IN_FLIGHT), limit=1
     ):
         return None
-    latest = instance.get_run_records(dg.RunsFilter(job_name=cross_fuel_job.name), limit=1)
-    since = _started_at(latest[0]) if latest else 0.0
+    recent = instance.get_run_records(dg.RunsFilter(job_name=cross_fuel_job.name), limit=50)
+    # one whose process died did not bring the tables up to date (assets.run_health)
+    done = [r for r in recent if DIED_TAG not in r.dagster_run.tags]
+    since = _started_at(done[0]) if done else 0.0
     finished = [
         r
         for r in instance.get_run_records(
@@ -119,7 +145,7 @@ def cross_fuel_request(instance: dg.DagsterInstance) -> dg.RunRequest | None:
     ]
     if not finished:
         return None
-    after = latest[0].dagster_run.run_id if latest else "none"
+    after = recent[0].dagster_run.run_id if recent else "none"
     newest = max(finished, key=_ended_at)
     return dg.RunRequest(
         run_key=f"cross-fuel:{after}->{newest.dagster_run.run_id}",
@@ -143,11 +169,15 @@ def landing_sensor(
     context: dg.SensorEvaluationContext, settings: CyclebenchSettings
 ) -> dg.SensorResult:
     landing = settings.landing_path
+    # a run whose process died is failed first: it blocks nothing, and what it took is asked
+    # for again below
+    for line in fail_dead_runs(context.instance):
+        context.log.warning(line)
     seen: dict[str, str] = json.loads(context.cursor) if context.cursor else {}
     known = context.instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
         landing, settings.warehouse, seen=seen, known=known, settle_s=settings.settle_s,
-        now=time.time(),
+        running=bench_runs_in_flight(context.instance), now=time.time(),
     )  # fmt: skip
     for label, reason in plan.refused:
         context.log.warning(f"not registered: {label}: {reason}")
@@ -155,6 +185,7 @@ def landing_sensor(
     # rows go now; a campaign folder that is gone (unmounted) keeps everything
     for key in plan.gone:
         forget_measurement(settings.warehouse, key)
+        forget_taking(settings.warehouse, key)
         log_removal(settings.warehouse, key, "folder removed from the landing (landing_sensor)")
         context.log.info(f"{key}: folder removed from the landing; its rows are removed")
     requests = []
@@ -164,6 +195,9 @@ def landing_sensor(
         requests.append(_range_request(new_keys, f"new:{digest[:20]}", NEW_PRIORITY))
     for key, fingerprint in plan.changed:
         requests.append(_range_request([key], f"{key}:{fingerprint}"))
+    for key, fingerprint, why in plan.again:
+        context.log.info(f"{key}: asked for again: {why}")
+        requests.append(_range_request([key], again_run_key(key, fingerprint, why)))
     if plan.gone:
         digest = hashlib.sha256("|".join(plan.gone).encode()).hexdigest()[:20]
         requests.append(dg.RunRequest(run_key=f"removed:{digest}", job_name=cross_fuel_job.name))
@@ -198,11 +232,13 @@ def sensor_cursor(instance: dg.DagsterInstance) -> dict[str, str]:
 
 def preview_tick(instance: dg.DagsterInstance, settings: CyclebenchSettings) -> list[str]:
     """What a ``landing_sensor`` tick would start now, for a person (``cyclebench pending``):
-    the same decision the sensor takes, nothing started, nothing registered, no cursor moved."""
+    the same decision the sensor takes, nothing started, nothing registered, no cursor moved
+    (a run whose process died is marked failed, as the tick would: :mod:`assets.run_health`)."""
+    dead = fail_dead_runs(instance)  # a fact put right, not a start
     known = instance.get_dynamic_partitions(MEASUREMENT_PARTITIONS_NAME)
     plan = plan_tick(
         settings.landing_path, settings.warehouse, seen=sensor_cursor(instance), known=known,
-        settle_s=settings.settle_s,
+        settle_s=settings.settle_s, running=bench_runs_in_flight(instance),
     )  # fmt: skip
     follow = None if plan.gone else cross_fuel_request(instance)
     cross = (
@@ -214,6 +250,7 @@ def preview_tick(instance: dg.DagsterInstance, settings: CyclebenchSettings) -> 
     )
     return [
         f"landing {settings.landing_path}, warehouse {settings.warehouse}",
+        *dead,
         *plan.lines(),
         cross,
     ]
