@@ -26,6 +26,7 @@ from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
 from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.plausibility import (
+    check_apparent_combustion_efficiency_pct,
     check_fmep_bar,
     check_heat_release_j,
     check_ivc_temperature_k,
@@ -510,7 +511,14 @@ def combustion_metrics(step: Step, config: HeatReleaseSettings) -> Work:
             ),
         )
         if measurement.mode == "fired":
-            check_fmep_bar(measurement.pressure_file, row["imep_net_bar"], row["bmep_bar"])
+            check_fmep_bar(
+                measurement.pressure_file,
+                row["imep_net_bar"],
+                row["bmep_bar"],
+                speed_rpm=measurement.speed_rpm,
+                stroke_m=campaign.geometry.stroke_m,
+                pmax_bar=float(row["pmax_bar"]),
+            )
         row["fuel_energy_per_cycle_j"] = float("nan")
         row["apparent_combustion_efficiency_pct"] = float("nan")
         sr = read_partition(settings.warehouse, "substitution_ratio", key)
@@ -526,6 +534,12 @@ def combustion_metrics(step: Step, config: HeatReleaseSettings) -> Work:
                 gas_composition=fuel.gas_composition,
             )
             row.update(closure)
+            check_apparent_combustion_efficiency_pct(
+                measurement.pressure_file,
+                closure["apparent_combustion_efficiency_pct"],
+                heat_released_j=float(row["total_hr_net_j"]),
+                fuel_energy_j=closure["fuel_energy_per_cycle_j"],
+            )
         extra = _indicating(crank, p_pa, valid, analysis, campaign, measurement, cfg_m)
         row.update(extra.summary)
         per_cycle = per_cycle.with_columns(pl.Series(k, v) for k, v in extra.per_cycle.items())

@@ -467,7 +467,9 @@ def check_operating_point(
     When ``known_ops`` maps each OP to its grid cell ``(speed_low_rpm, speed_high_rpm,
     torque_low_nm, torque_high_nm)``, the measurement's set point must also lie near it (``op-set-point-mismatch``,
     :func:`pipelines.bench.plausibility.check_operating_point_set_point`, within ``margin_cells``
-    cells of it; None = its default, 0 = in the cell itself)."""
+    cells of it; None = its default, 0 = in the cell itself). With the OP's planned point, a
+    fired measurement at an OP above idle must record its torque (``zero-torque-fired``,
+    :func:`pipelines.bench.plausibility.check_zero_torque_fired`)."""
     if measurement.op not in known_ops:
         raise fail(
             measurement.path / "measurement.toml",
@@ -487,3 +489,12 @@ def check_operating_point(
             planned=tuple(known_ops[measurement.op][4:6]) or None,  # type: ignore[arg-type]
             margin_cells=plausibility.OP_CELL_MARGIN if margin_cells is None else margin_cells,
         )
+        planned = tuple(known_ops[measurement.op][4:6])
+        if len(planned) == 2:
+            plausibility.check_zero_torque_fired(
+                measurement.path / "measurement.toml",
+                measurement.op,
+                mode=measurement.mode,
+                torque_nm=measurement.torque_nm,
+                planned_torque_nm=float(planned[1]),
+            )

@@ -14,7 +14,8 @@ Where each gate is called (always before the row it judges is written; a refusal
 
 - :func:`check_engine_geometry` - ``read_campaign`` (campaign.toml);
 - :func:`check_set_points` - ``read_measurement`` (measurement.toml);
-- :func:`check_operating_point_set_point` - ``check_operating_point`` (against the planned OPs);
+- :func:`check_operating_point_set_point` and :func:`check_zero_torque_fired` -
+  ``check_operating_point`` (against the planned OPs);
 - :func:`check_motored_capture` - ``pipelines.bench.tdc`` (a motored capture, before its peak
   becomes the campaign's TDC in ``motored_tdc``);
 - :func:`check_encoder_speed_rpm` and :func:`check_pegged_cycle` - ``pipelines.bench.crank_angle``
@@ -23,6 +24,8 @@ Where each gate is called (always before the row it judges is written; a refusal
   (IMEP and heat release are first known there; earlier rows of a refused measurement are purged);
 - :func:`check_ivc_temperature_k` - the ``combustion_metrics`` step (the trapped mass from the
   logged air flow, :mod:`pipelines.combustion.trapped_mass`).
+- :func:`check_apparent_combustion_efficiency_pct` - the ``combustion_metrics`` step (the heat
+  released against the fuel energy of the scales, once both are known).
 
 Source for the engine ranges: Heywood, *Internal Combustion Engine Fundamentals* (McGraw-Hill),
 the chapters on engine design and operating parameters (sizes, speeds, con-rod ratio, BMEP), on
@@ -85,6 +88,13 @@ planned on another trace or grid (the paper's OPs against this vehicle's cluster
 e.g. p1 (1200-1500 rpm, 0-40 N m) on a 2,280 rpm / 145 N m set point, does not. A motored
 recording is judged on speed only (it runs at the OP's speed without load)."""
 
+ZERO_TORQUE_NM = 0.5
+"""A recorded torque below 0.5 N m is no torque: the resolution of a bench's torque flange
+(0.05-0.1 % of a 500-1,000 N m range) is ~0.5 N m."""
+IDLE_TORQUE_NM = 5.0
+"""An OP planned at up to 5 N m is idle: a drive cycle's idle and coasting points hold only the
+auxiliaries' few N m. Above it the OP delivers work, and a fired measurement of it logs torque."""
+
 # ----------------------------------------------------------------------------- pressure trace
 
 ENCODER_SPEED_TOLERANCE = 0.05
@@ -128,10 +138,29 @@ for a light-load fired cycle's heat to show, before EVO and after IVC."""
 
 # ----------------------------------------------------------------------------- IMEP and heat
 
-FMEP_BAR_RANGE: tuple[float, float] = (-0.2, 4.0)
-"""FMEP = IMEP_net - BMEP of a fired measurement: friction and auxiliaries take about 1-2.5 bar in
-automotive diesels (Heywood), up to ~3.5 bar for small engines at light load; -0.2 bar
-allows for the IMEP error of a 0.2 deg TDC error. The asset check keeps the 0.3-3.5 bar band."""
+FMEP_BAR_MIN = -0.2
+"""Floor of FMEP = IMEP_net - BMEP of a fired measurement: the indicated work pays for the brake
+work and friction, so FMEP > 0; -0.2 bar allows for the IMEP error of a 0.2 deg TDC error. The
+asset check keeps the 0.3-3.5 bar band."""
+CHEN_FLYNN_A_BAR = 0.40
+CHEN_FLYNN_B = 0.005
+CHEN_FLYNN_C_BAR_S_PER_M = 0.09
+CHEN_FLYNN_D_BAR_S2_PER_M2 = 9.0e-4
+"""The friction correlation of Chen & Flynn (SAE 650733, 1965), FMEP = A + B p_max + C S_p +
+D S_p^2 (p_max in bar, S_p the mean piston speed in m/s), with constants of a small automotive DI
+diesel: 1.0-1.6 bar over S_p = 4-7 m/s and ~2.2 bar at 12.7 m/s (4,000 rpm of a 95.5 mm stroke),
+the band Heywood (*Internal Combustion Engine Fundamentals*, the chapter on engine friction) gives
+for automotive diesels, about 1 bar at 1,000 rpm rising to about 2.5 bar at 4,000 rpm with the
+piston speed (the synthetic bench assumes the same constants)."""
+FMEP_CORRELATION_FACTOR = 2.0
+FMEP_CORRELATION_ALLOWANCE_BAR = 0.5
+"""Ceiling of a fired measurement's FMEP at its speed and peak pressure: twice the Chen-Flynn
+estimate plus 0.5 bar, 2 x FMEP_CF(p_max, S_p) + 0.5 bar (2.7 bar at the synthetic bench's p1,
+1,391 rpm, p_max 57 bar; 4.9 bar at 4,000 rpm). Twice leaves room for engines with twice the
+friction of the correlation's (small single-cylinder engines with their own pumps, cold oil), the
+0.5 bar for the IMEP error of a 0.5 deg TDC error at light load. A capture of a higher load filed
+under a lower one (IMEP 5.04 bar of p2 against the 1.64 bar BMEP of p1, FMEP 3.4 bar at
+1,391 rpm) falls above it."""
 FIRED_HEAT_MIN = 0.15
 """Heat released by a fired capture, at least 15 % of its compression work (p dV, BDC to TDC):
 even at idle the fuel burnt overcomes friction (FMEP ~1 bar against ~3-4 bar of compression work
@@ -139,6 +168,19 @@ per cycle at CR 18); a motored capture labelled fired releases ~0."""
 MOTORED_HEAT_MAX = 0.15
 """Heat 'released' by a motored capture, at most 15 % of its compression work: the apparent
 analysis of a motored cycle gives noise and wall-loss error only (the asset check holds 5 %)."""
+
+
+APPARENT_COMBUSTION_EFFICIENCY_PCT_RANGE: tuple[float, float] = (50.0, 110.0)
+"""Net heat released per cycle over the fuel energy the scales fed per cycle (``fuel_energy_closure``,
+E_fuel = sum m_dot LHV / (n_cyl N / 120)) of a fired measurement. The fuel's energy bounds the
+heat: combustion efficiency is above ~98 % for a diesel (Heywood, the chapter on engine
+operating parameters), and the net (apparent) heat release misses the heat lost to the walls, 10-25
+% of the fuel energy (Heywood, the chapters on heat release analysis and on heat transfer), so a
+net heat release above 100 % of the fuel energy cannot be; 110 % allows for the measurement
+uncertainty (scale flow, pressure gain, LHV: a few % each). Below 50 % a fired point would lose
+half its fuel (the synthetic bench: 80-85 %; the measured Yanmar L100V: 77 %): the scales belong to
+another measurement or read high, or the pressure gain is low. A capture of a higher load filed
+under a lower one (525 J from the 280 J of fuel, 150 %) falls above it."""
 
 
 def _check_motored_peak(
@@ -356,18 +398,72 @@ def check_pegged_cycle(
     )  # fmt: skip
 
 
-def check_fmep_bar(path: str | Path, imep_net_bar: float, bmep_bar: float) -> None:
+def fmep_bar_range(mean_piston_speed_m_per_s: float, pmax_bar: float) -> tuple[float, float]:
+    """The plausible FMEP of a fired measurement at its mean piston speed S_p (m/s) and peak
+    pressure (bar): [:data:`FMEP_BAR_MIN`, 2 x FMEP_CF + 0.5 bar], FMEP_CF = A + B p_max + C S_p
+    + D S_p^2 the Chen-Flynn correlation (Chen & Flynn, SAE 650733; constants
+    :data:`CHEN_FLYNN_A_BAR` ..., ceiling :data:`FMEP_CORRELATION_FACTOR`,
+    :data:`FMEP_CORRELATION_ALLOWANCE_BAR`)."""
+    sp = float(mean_piston_speed_m_per_s)
+    fmep_cf_bar = (
+        CHEN_FLYNN_A_BAR
+        + CHEN_FLYNN_B * float(pmax_bar)
+        + CHEN_FLYNN_C_BAR_S_PER_M * sp
+        + CHEN_FLYNN_D_BAR_S2_PER_M2 * sp * sp
+    )
+    return FMEP_BAR_MIN, FMEP_CORRELATION_FACTOR * fmep_cf_bar + FMEP_CORRELATION_ALLOWANCE_BAR
+
+
+def check_fmep_bar(
+    path: str | Path,
+    imep_net_bar: float,
+    bmep_bar: float,
+    *,
+    speed_rpm: float,
+    stroke_m: float,
+    pmax_bar: float,
+) -> None:
     """``implausible-imep``: a fired measurement's FMEP = IMEP_net - BMEP within
-    :data:`FMEP_BAR_RANGE` (the indicated work pays for the brake work and friction)."""
+    :func:`fmep_bar_range` at its speed (mean piston speed S_p = 2 S N, Heywood Eq. 2.2) and peak
+    pressure: the indicated work pays for the brake work and for a friction that grows with the
+    piston speed (Chen-Flynn). A NaN peak pressure is taken as 0 bar (the lowest ceiling)."""
     fmep = imep_net_bar - bmep_bar
-    lo, hi = FMEP_BAR_RANGE
+    sp = 2.0 * stroke_m * speed_rpm / 60.0
+    pmax = float(pmax_bar) if np.isfinite(pmax_bar) else 0.0
+    lo, hi = fmep_bar_range(sp, pmax)
     if _outside(fmep, lo, hi):
         raise fail(
             path,
             "implausible-imep",
             f"IMEP_net {imep_net_bar:.4g} bar - BMEP {bmep_bar:.4g} bar = FMEP {fmep:.4g} bar, "
-            f"outside [{lo:g}, {hi:g}] bar: check torque_nm, the sensor gain and the TDC "
-            "reference",
+            f"outside [{lo:g}, {hi:.3g}] bar at {speed_rpm:.0f} rpm (S_p {sp:.3g} m/s, p_max "
+            f"{pmax:.3g} bar: -0.2 to 2 x Chen-Flynn + 0.5 bar): check torque_nm, the sensor gain "
+            "and the TDC reference, and that the capture is this measurement's",
+        )
+
+
+def check_zero_torque_fired(
+    path: str | Path,
+    op: str,
+    *,
+    mode: str,
+    torque_nm: float,
+    planned_torque_nm: float,
+) -> None:
+    """``zero-torque-fired``: a fired measurement records the torque it delivered. A fired set
+    point with torque_nm below :data:`ZERO_TORQUE_NM` at an OP planned above
+    :data:`IDLE_TORQUE_NM` (not idle) is a torque that was not recorded: its BMEP would be 0 and
+    its FMEP = IMEP (2-3 bar at light load, above any friction of the Chen-Flynn correlation's
+    range at the speed), its brake-specific emissions NaN (no work), dropped from the means."""
+    if mode != "fired" or not np.isfinite(planned_torque_nm):
+        return
+    if planned_torque_nm > IDLE_TORQUE_NM and abs(torque_nm) < ZERO_TORQUE_NM:
+        raise fail(
+            path,
+            "zero-torque-fired",
+            f"fired torque_nm = {torque_nm:g} outside [{ZERO_TORQUE_NM:g}, inf) N m at op {op!r}, "
+            f"planned at {planned_torque_nm:.0f} N m (idle: <= {IDLE_TORQUE_NM:g} N m): record "
+            "the torque the engine delivered (N m at the crankshaft) in measurement.toml",
         )
 
 
@@ -393,6 +489,33 @@ def check_heat_release_j(
             f"net heat released {heat_released_j:.4g} J per cycle is {share:.3g} x the "
             f"compression work, outside [0, {MOTORED_HEAT_MAX:g}]: a fired capture labelled "
             'motored? set mode = "fired" with its fuel, or check the file',
+        )
+
+
+def check_apparent_combustion_efficiency_pct(
+    path: str | Path,
+    efficiency_pct: float,
+    *,
+    heat_released_j: float,
+    fuel_energy_j: float,
+    band_pct: tuple[float, float] | None = None,
+) -> None:
+    """``energy-balance``: the apparent combustion efficiency of a fired measurement, 100 Q_net /
+    E_fuel per cycle (:func:`pipelines.combustion.metrics.fuel_energy_closure`), within
+    :data:`APPARENT_COMBUSTION_EFFICIENCY_PCT_RANGE` (or ``band_pct``): the heat a cycle releases
+    cannot exceed the energy of the fuel fed to it. NaN (no fuel-scale row) is not judged."""
+    if np.isnan(efficiency_pct):
+        return
+    lo, hi = band_pct or APPARENT_COMBUSTION_EFFICIENCY_PCT_RANGE
+    if _outside(efficiency_pct, lo, hi):
+        raise fail(
+            path,
+            "energy-balance",
+            f"net heat released {heat_released_j:.4g} J per cycle from {fuel_energy_j:.4g} J of "
+            f"fuel: apparent combustion efficiency {efficiency_pct:.4g} % outside [{lo:g}, "
+            f"{hi:g}] %: the capture and the fuel scales do not belong to the same point (a "
+            "capture of another OP, or the scales of another measurement), or the pressure gain "
+            "or the scales' unit is wrong",
         )
 
 

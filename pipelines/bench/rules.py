@@ -162,7 +162,11 @@ RULES: tuple[Rule, ...] = (
         "implausible-motored-peak",
         "motored peak pressure outside the polytropic estimate p_man CR^n (n 1.25-1.40)",
     ),
-    Rule("implausible-imep", "FMEP = IMEP_net - BMEP of a fired measurement outside [-0.2, 4] bar"),
+    Rule(
+        "implausible-imep",
+        "FMEP = IMEP_net - BMEP of a fired measurement outside [-0.2 bar, 2 x the Chen-Flynn "
+        "friction at its piston speed and peak pressure + 0.5 bar]",
+    ),
     Rule(
         "implausible-heat-release",
         "a fired capture releases no heat, or a motored one does (against its compression work)",
@@ -171,6 +175,16 @@ RULES: tuple[Rule, ...] = (
         "implausible-ivc-temperature",
         "the IVC temperature of the trapped mass from the logged air flow, T_ivc = p_ivc V_ivc / "
         "(m R), outside [280, 450] K",
+    ),
+    # --- cross-checks inside a measurement, from the physics already computed ---
+    Rule(
+        "energy-balance",
+        "the net heat released per cycle over the scales' fuel energy per cycle (apparent "
+        "combustion efficiency) outside 50-110 %",
+    ),
+    Rule(
+        "zero-torque-fired",
+        "a fired measurement records torque_nm 0 at an OP planned above idle (> 5 N m)",
     ),
 )
 """Every rule id a bench file can break, with a one-line description (docs, rejected artefact)."""

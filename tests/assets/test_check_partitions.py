@@ -25,7 +25,7 @@ pytestmark = pytest.mark.slow
 
 BAD = "p5_DF70"
 FMEP_TARGET_BAR = 0.05
-"""Between the gate's floor (-0.2 bar, pipelines.bench.plausibility.FMEP_BAR_RANGE) and the
+"""Between the gate's floor (-0.2 bar, pipelines.bench.plausibility.FMEP_BAR_MIN) and the
 check's (0.3 bar, pipelines.combustion.metrics.check_fmep_plausible): caught, not set aside."""
 
 PER_MEASUREMENT_CHECKS = [

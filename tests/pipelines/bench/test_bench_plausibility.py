@@ -214,11 +214,64 @@ def test_motored_capture_gate() -> None:
 # ----------------------------------------------------------------------------- IMEP and heat
 
 
+P1 = {"speed_rpm": 1391.0, "stroke_m": AJM.stroke_m, "pmax_bar": 56.9}
+"""p1 of the synthetic bench: S_p 4.43 m/s, Chen-Flynn FMEP 1.10 bar, ceiling 2.70 bar."""
+
+
 def test_fmep_gate() -> None:
-    pb.check_fmep_bar("p.tdms", 2.50, 1.46)  # p1 of the synthetic bench
-    pb.check_fmep_bar("p.tdms", 11.2, 9.6)
+    pb.check_fmep_bar("p.tdms", 2.74, 1.64, **P1)  # p1 of the synthetic bench, FMEP 1.1 bar
+    pb.check_fmep_bar("p.tdms", 11.2, 9.6, speed_rpm=3000.0, stroke_m=AJM.stroke_m, pmax_bar=140.0)
     for imep, bmep in ((249_166.0, 1.46), (0.5, 1.46), (10.0, 1.46)):
-        assert rule_of(pb.check_fmep_bar, "p.tdms", imep, bmep).rule == "implausible-imep"
+        assert rule_of(pb.check_fmep_bar, "p.tdms", imep, bmep, **P1).rule == "implausible-imep"
+
+
+def test_fmep_ceiling_rises_with_speed_as_the_chen_flynn_friction() -> None:
+    lo, hi = pb.fmep_bar_range(4.43, 56.9)
+    assert lo == -0.2 and hi == pytest.approx(2.70, abs=0.01)
+    # Heywood's automotive diesels: ~1 bar at 1,000 rpm to ~2.5 bar at 4,000 rpm, all below it
+    for rpm, fmep in ((1000.0, 1.0), (2500.0, 1.8), (4000.0, 2.5)):
+        sp = 2 * AJM.stroke_m * rpm / 60
+        assert pb.fmep_bar_range(sp, 60.0)[1] > fmep + 1.0
+    highs = [pb.fmep_bar_range(2 * AJM.stroke_m * n / 60, 80.0)[1] for n in (1000, 2500, 4000)]
+    assert highs == sorted(highs) and highs[-1] > 4.0  # the old flat 4 bar, now at 4,000 rpm
+    # FMEP 3.2 bar: accepted at 4,000 rpm, refused at 1,600 rpm (a higher load's capture)
+    fast = {"speed_rpm": 4000.0, "stroke_m": AJM.stroke_m, "pmax_bar": 90.0}
+    pb.check_fmep_bar("p.tdms", 9.0, 5.8, **fast)
+    slow = {**fast, "speed_rpm": 1600.0}
+    err = rule_of(pb.check_fmep_bar, "p.tdms", 9.0, 5.8, **slow)
+    assert err.rule == "implausible-imep" and "1600 rpm" in err.detail
+
+
+def test_zero_torque_fired_gate() -> None:
+    kw = {"mode": "fired", "planned_torque_nm": 58.4}
+    pb.check_zero_torque_fired("m.toml", "p5", torque_nm=58.4, **kw)
+    pb.check_zero_torque_fired("m.toml", "idle", mode="fired", torque_nm=0.0, planned_torque_nm=2.0)
+    pb.check_zero_torque_fired(
+        "m.toml", "p5", mode="motored", torque_nm=0.0, planned_torque_nm=58.4
+    )
+    pb.check_zero_torque_fired("m.toml", "p5", torque_nm=1.0, **kw)  # low, but recorded
+    for zero in (0.0, 0.2, -0.3):
+        err = rule_of(pb.check_zero_torque_fired, "m.toml", "p5", torque_nm=zero, **kw)
+        assert err.rule == "zero-torque-fired" and "'p5'" in err.detail
+
+
+def test_energy_balance_gate() -> None:
+    for ok in (82.3, 60.0, 104.0, float("nan")):  # the synthetic bench, Yanmar-like, +4 %
+        pb.check_apparent_combustion_efficiency_pct(
+            "p.tdms", ok, heat_released_j=ok * 5.15, fuel_energy_j=515.0
+        )
+    for bad in (150.5, 112.0, 45.0, 0.0, float("inf")):
+        err = rule_of(
+            pb.check_apparent_combustion_efficiency_pct,
+            "p.tdms",
+            bad,
+            heat_released_j=bad * 5.15,
+            fuel_energy_j=515.0,
+        )
+        assert err.rule == "energy-balance" and "[50, 110] %" in err.detail
+    pb.check_apparent_combustion_efficiency_pct(  # a stated band
+        "p.tdms", 115.0, heat_released_j=592.0, fuel_energy_j=515.0, band_pct=(40.0, 120.0)
+    )
 
 
 def test_heat_release_gate() -> None:

@@ -347,3 +347,34 @@ def test_own_data_set_end_to_end_through_the_crank_angle_path(research_set: dict
 
 def test_own_data_set_is_small(research_set: dict) -> None:
     assert research_set["size"] < 2_000_000
+
+
+def test_depcik_passes_the_cross_checks_inside_a_measurement(depcik: dict) -> None:
+    """The measured Yanmar point is not set aside by the cross-checks: its apparent combustion
+    efficiency against the published fuel flows (``energy-balance``), its FMEP from IMEP and the
+    recorded torque at its speed (``implausible-imep``) and its recorded torque at a loaded OP
+    (``zero-torque-fired``)."""
+    from pipelines.bench import plausibility as pb
+
+    phi = depcik["phi"]
+    p = _shift_to_true_tdc(phi, depcik["p_pa"], TRUE_TDC_AT_RECORDED_DEG)
+    fuel_j = fuel_energy_per_cycle_j(
+        {"diesel": DIESEL_G_PER_S, "dme": DME_G_PER_S}, LHV_J_PER_KG, SPEED_RPM, 1
+    )
+    row = analyse_cycles(phi, p, YANMAR, speed_rpm=SPEED_RPM, config=_depcik_config(p, phi))
+    heat_j = row.mean_cycle["total_hr_net_j"]
+    eta_pct = 100.0 * heat_j / fuel_j
+    assert 50.0 < eta_pct < 100.0, eta_pct
+    pb.check_apparent_combustion_efficiency_pct(
+        DEPCIK, eta_pct, heat_released_j=heat_j, fuel_energy_j=fuel_j
+    )
+    imep = row.mean_cycle["imep_net_bar"]
+    bmep = float(bmep_bar(TORQUE_NM, YANMAR.displacement_m3))
+    pb.check_fmep_bar(
+        DEPCIK, imep, bmep, speed_rpm=SPEED_RPM, stroke_m=YANMAR.stroke_m,
+        pmax_bar=row.mean_cycle["pmax_bar"],
+    )  # fmt: skip
+    pb.check_zero_torque_fired(
+        DEPCIK, "p1", mode="fired", torque_nm=TORQUE_NM, planned_torque_nm=TORQUE_NM
+    )
+    print(f"Yanmar: eta_app {eta_pct:.1f} %, FMEP {imep - bmep:.2f} bar")
