@@ -589,6 +589,7 @@ def fired_measurement_rows(
     # plausibility gates: refusals before either row is written (the asset checks stay)
     window = emissions_log.filter(pl.col("time_s") >= pl.col("time_s").min() + settle_s)
     plausibility.check_analyzer_concentrations(window, emissions_path)
+    plausibility.check_analyzer_channels_vary(window, emissions_path)
     plausibility.check_brake_efficiency_pct(float(sr_row["brake_efficiency_pct"]), scales_path)
     plausibility.check_carbon_balance_ratio(float(em_row["carbon_balance_ratio"]), emissions_path)
     plausibility.check_sr_pct(

@@ -53,6 +53,24 @@ SR_TOLERANCE_PCT_POINTS = 5.0
 energy share): 2.5 x the asset check's 2 points (EGCU calibration); a DF80 capture labelled
 DF100 (SR ~ 20 vs 0) is refused."""
 
+ANALYZER_RESOLUTION: dict[str, float] = {
+    "nox_ppm": 1.0,
+    "co_ppm": 1.0,
+    "hc_ppm": 1.0,
+    "co2_pct": 0.01,
+    "o2_pct": 0.01,
+}
+"""Logging resolution of a raw-exhaust analyzer bench's gas channels: 1 ppm for NOx (CLD), CO
+(NDIR) and HC (FID, C1), 0.01 vol-% for CO2 (NDIR) and O2 (paramagnetic), the step of the
+synthetic bench's logs; an analyzer that logs finer steps makes the rule no stricter (a frozen
+reading spans 0). 40 CFR 1065.305 asks a raw analyzer's noise to be verified at all: a live
+channel shows it."""
+FLAT_MIN_SAMPLES = 30
+"""A gas channel is judged flat over at least 30 samples (30 s at the usual 1 Hz): a live analyzer
+on a running engine's exhaust shows noise and drift of several resolution steps within seconds
+(the synthetic bench: NOx 13-67 ppm, O2 0.18-0.29 % max - min over 91 s); fewer samples of a quiet
+channel may stay within one step."""
+
 
 def _fail(path: str | Path, rule: str, detail: str) -> BenchDataError:
     if rule not in {r for r, _ in EMISSIONS_RULES}:  # a programming error, not a data error
@@ -138,3 +156,30 @@ def check_sr_pct(sr_pct: float, nominal_sr_pct: float, fuel: str | None, path: s
             f"nominal gas share of {label}: label the measurement with the fuel it was run on, or "
             "check the gas scale",
         )
+
+
+def check_analyzer_channels_vary(log: pl.DataFrame, path: str | Path) -> None:
+    """``flat-analyzer-channel``: every gas channel present (:data:`ANALYZER_RESOLUTION`: NOx,
+    CO, HC, CO2, O2) changes by at least one resolution step, max - min >=
+    :data:`ANALYZER_RESOLUTION`, when the window holds :data:`FLAT_MIN_SAMPLES` or more readings. A
+    reading that does not move at all over the log is a frozen analyzer (a held value after a
+    communication fault, a channel not sampling, a constant written in its place), not exhaust: its
+    mean would enter the emissions and the means over fuels as if it were measured."""
+    for channel, step in ANALYZER_RESOLUTION.items():
+        if channel not in log.columns:
+            continue
+        x = log.get_column(channel).drop_nulls().to_numpy().astype(np.float64)
+        x = x[np.isfinite(x)]
+        if x.size < FLAT_MIN_SAMPLES:
+            continue
+        spread = float(x.max() - x.min())
+        if spread < step:
+            unit = "%" if channel.endswith("_pct") else "ppm"
+            raise _fail(
+                path,
+                "flat-analyzer-channel",
+                f"{channel} spans {spread:.3g} {unit} (max - min) over {x.size} samples, at "
+                f"{float(x.mean()):.4g} {unit}, outside [{step:g}, inf) {unit}, one resolution "
+                "step: the analyzer reading is frozen; check the analyzer's link and that the "
+                "channel is sampled",
+            )

@@ -26,6 +26,12 @@ EMISSIONS_RULES: tuple[tuple[str, str], ...] = (
     ("carbon-balance", "carbon out (CO2 + CO + HC) over carbon in (fuel flows) outside 0.7-1.3"),
     ("implausible-fuel-flow", "brake thermal efficiency from the scales' fuel flow outside 0-55 %"),
     ("sr-mismatch", "measured SR more than 5 %-points from the fuel label's nominal share"),
+    # --- cross-checks inside a measurement ---
+    (
+        "flat-analyzer-channel",
+        "a gas channel (NOx, CO, CO2, HC, O2) does not change by one resolution step (1 ppm, "
+        "0.01 %) over 30 or more samples of the steady window (analyzer frozen or not sampling)",
+    ),
 )
 """(rule id, description) of every ``BenchDataError`` raised by this module and
 :mod:`pipelines.exhaust.fuel_flow`, for the ``rejected_measurements`` artefact and the docs."""

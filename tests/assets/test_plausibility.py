@@ -177,10 +177,11 @@ CASES: tuple[Case, ...] = (
     Case("air_flow_x2", "carbon-balance", _csv("emissions.csv", air_g_per_s=pl.col("air_g_per_s") * 2)),
     # EGR logged far above the bench's: the trapped mass of the air flow x 1.9, T_ivc ~ 170 K
     Case("egr_60_pct", "implausible-ivc-temperature", _csv("emissions.csv", egr_pct=pl.lit(60.0))),
-    # cross-checks inside a measurement: heat against fuel, torque against the OP
+    # cross-checks inside a measurement: heat against fuel, torque against the OP, a live analyzer
     # (a sensor gain 1.5 x: 1.5 x the heat of the scales' fuel, FMEP still within its range)
     Case("gain_x1_5", "energy-balance", lambda m: edit_tdms(m, _scale(1.5))),
     Case("torque_not_recorded", "zero-torque-fired", _toml("torque_nm", "torque_nm = 0.0")),
+    Case("co2_frozen", "flat-analyzer-channel", _csv("emissions.csv", co2_pct=pl.lit(3.41))),
     # engine geometry (campaign.toml)
     Case("camp-cr-1.05", "implausible-engine", _campaign("compression_ratio", "compression_ratio = 1.05"), campaign_level=True),
     Case("camp-cyl-1e20", "implausible-engine", _campaign("cylinders", "cylinders = 100000000000000000000"), campaign_level=True),

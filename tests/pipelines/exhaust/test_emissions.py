@@ -491,4 +491,4 @@ def test_every_rule_raised_is_listed() -> None:
         text = Path(mod.__file__).read_text()
         raised |= set(re.findall(r'(?:BenchDataError|_fail)\(\s*[\w.]+,\s*"([a-z-]+)"', text))
     listed = {rule for rule, _ in EMISSIONS_RULES}
-    assert raised == listed and len(raised) == 10
+    assert raised == listed and len(raised) == 11

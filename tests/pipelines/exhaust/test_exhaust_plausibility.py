@@ -89,3 +89,34 @@ def test_sr_gate() -> None:
     ep.check_sr_pct(33.5, 30.0, "DF70", "fuel_scales.csv")
     for sr, nominal in ((19.0, 0.0), (0.0, 20.0), (float("nan"), 20.0)):
         assert rule_of(ep.check_sr_pct, sr, nominal, "DF100", "fuel_scales.csv") == "sr-mismatch"
+
+
+def test_live_analyzer_channels_pass_the_flat_channel_gate() -> None:
+    ep.check_analyzer_channels_vary(log(), "emissions.csv")
+    # logged at the analyzer's steps: CO toggling between two counts still moves one step
+    steps = log().with_columns(
+        co_ppm=pl.when(pl.int_range(pl.len()) % 7 == 0).then(221.0).otherwise(220.0),
+        co2_pct=(pl.col("co2_pct") * 100).round() / 100,
+    )
+    ep.check_analyzer_channels_vary(steps, "emissions.csv")
+    # fewer than FLAT_MIN_SAMPLES readings are not judged; an absent HC channel neither
+    short = log(n=ep.FLAT_MIN_SAMPLES - 1, o2_pct=pl.lit(14.2))
+    ep.check_analyzer_channels_vary(short, "emissions.csv")
+    ep.check_analyzer_channels_vary(log().drop("hc_ppm"), "emissions.csv")
+
+
+@pytest.mark.parametrize(
+    ("channel", "value"),
+    [("nox_ppm", 318.0), ("co_ppm", 140.0), ("co2_pct", 7.85), ("o2_pct", 11.4),
+     ("hc_ppm", 46.0)],
+)  # fmt: skip
+def test_a_frozen_analyzer_channel_is_refused(channel: str, value: float) -> None:
+    frozen = log(n=45, **{channel: pl.lit(value)})
+    with pytest.raises(BenchDataError) as err:
+        ep.check_analyzer_channels_vary(frozen, "emissions.csv")
+    assert err.value.rule == "flat-analyzer-channel"
+    assert channel in err.value.detail and "outside" in err.value.detail
+    # below one step of change (float jitter of a held value) is as flat
+    jitter = log(n=45, **{channel: pl.lit(value) + pl.int_range(pl.len()) * 1e-6})
+    with pytest.raises(BenchDataError):
+        ep.check_analyzer_channels_vary(jitter, "emissions.csv")

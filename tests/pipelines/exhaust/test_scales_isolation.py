@@ -11,13 +11,14 @@ from pipelines.errors import BenchDataError
 from pipelines.exhaust.emissions import fired_measurement_rows
 
 T = np.arange(91.0)
+_NOISE = np.random.default_rng(3).normal(0.0, 1.0, T.size)  # a live analyzer (not flat)
 LOG = pl.DataFrame(
     {
         "time_s": T,
-        "nox_ppm": np.full(T.size, 400.0),
-        "co_ppm": np.full(T.size, 150.0),
-        "co2_pct": np.full(T.size, 5.0),
-        "o2_pct": np.full(T.size, 13.0),
+        "nox_ppm": 400.0 + 4.0 * _NOISE,
+        "co_ppm": 150.0 + 3.0 * _NOISE,
+        "co2_pct": 5.0 + 0.03 * _NOISE,
+        "o2_pct": 13.0 + 0.05 * _NOISE,
     }
 )
 DF80 = {
