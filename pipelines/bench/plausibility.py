@@ -125,6 +125,18 @@ ratio or a sensor gain error falls outside."""
 PEAK_PRESSURE_WINDOW_DEG: tuple[float, float] = (-20.0, 40.0)
 """The mean cycle peaks near firing TDC: motored at the loss angle before it (~-1 deg), fired up to
 ~25 deg after it for late combustion; a time-reversed or wrongly referenced capture does not."""
+MOTORED_EXPONENT_WINDOW_DEG: tuple[float, float] = (-60.0, -10.0)
+"""The motored capture's polytropic exponent is fitted between 60 and 10 deg before TDC (a line
+through ln p against ln V): late in compression, where the clearance volume V_c = V_d / (CR - 1) is
+a large part of V, so that a wrong declared compression ratio shows in the exponent."""
+MOTORED_EXPONENT_RANGE: tuple[float, float] = (1.20, 1.45)
+"""The polytropic exponent of motored compression lies between the heat-loss-dominated 1.25 and
+the adiabatic ~1.40 of air (Heywood, the chapter on the thermodynamics of the closed cycle: n =
+1.25-1.40); +-0.05 for a +-0.2 bar pegging error (+-0.02) and a +-0.5 deg TDC error (+-0.01). The
+measured Yanmar L100V motoring capture (CR 21.2) gives 1.27, the synthetic bench's (CR 18) 1.36.
+Declared against the wrong geometry the fit leaves the range: the AJM's motored capture gives 1.52
+with compression_ratio 14 and ~1.18 with 26, the Yanmar's 1.47 with 15 and 1.13 with 30; the
+peak-pressure estimate (:data:`MOTORED_PEAK_FACTOR`) accepts both."""
 
 MOTORED_EXPANSION_RATIO_MAX = 1.10
 """A motored cycle is nearly symmetric about its peak; heat loss and blow-by make expansion lower:
@@ -354,7 +366,9 @@ def check_pegged_cycle(
       (:data:`COMPRESSION_FACTOR_MIN`, :data:`COMPRESSION_N_MIN`) and peaks within
       :data:`PEAK_PRESSURE_WINDOW_DEG` of firing TDC;
     - ``implausible-motored-peak``: a motored peak within the polytropic estimate
-      p_man CR^n (:data:`MOTORED_PEAK_N`, :data:`MOTORED_PEAK_FACTOR`).
+      p_man CR^n (:data:`MOTORED_PEAK_N`, :data:`MOTORED_PEAK_FACTOR`);
+    - ``implausible-polytropic-exponent``: a motored compression's polytropic exponent with the
+      declared geometry (:func:`check_motored_exponent`).
     """
     crank = np.asarray(crank_deg, dtype=np.float64)
     p = np.asarray(mean_bar, dtype=np.float64)
@@ -396,6 +410,51 @@ def check_pegged_cycle(
         path, peak, intake_manifold_pressure_bar, geometry,
         "a fired capture labelled motored, a wrong compression_ratio or a wrong sensor gain",
     )  # fmt: skip
+    check_motored_exponent(path, crank, p, geometry)
+
+
+def motored_polytropic_exponent(
+    crank_deg: npt.ArrayLike,
+    pressure_bar: npt.ArrayLike,
+    geometry: CylinderGeometry,
+    window_deg: tuple[float, float] = MOTORED_EXPONENT_WINDOW_DEG,
+) -> float:
+    """The polytropic exponent n of p V^n = const fitted by least squares to ln p against ln V
+    over ``window_deg`` of compression (deg, 0 = firing TDC); NaN if the window holds fewer than 3
+    points with p > 0."""
+    crank = np.asarray(crank_deg, dtype=np.float64)
+    p = np.asarray(pressure_bar, dtype=np.float64)
+    sel = (crank >= window_deg[0]) & (crank <= window_deg[1]) & (p > 0)
+    if np.count_nonzero(sel) < 3:
+        return float("nan")
+    v = np.asarray(cylinder_volume_m3(geometry, crank[sel]), dtype=np.float64)
+    slope = np.polyfit(np.log(v), np.log(p[sel]), 1)[0]
+    return float(-slope)
+
+
+def check_motored_exponent(
+    path: str | Path,
+    crank_deg: npt.ArrayLike,
+    mean_bar: npt.ArrayLike,
+    geometry: CylinderGeometry,
+) -> None:
+    """``implausible-polytropic-exponent``: the declared geometry against the motored compression.
+    The polytropic exponent of the pegged, TDC-referenced motored mean cycle over
+    :data:`MOTORED_EXPONENT_WINDOW_DEG` (:func:`motored_polytropic_exponent`, the volumes from
+    [engine] bore, stroke, con-rod and compression ratio) lies within
+    :data:`MOTORED_EXPONENT_RANGE`."""
+    n = motored_polytropic_exponent(crank_deg, mean_bar, geometry)
+    lo, hi = MOTORED_EXPONENT_RANGE
+    if _outside(n, lo, hi):
+        a, b = MOTORED_EXPONENT_WINDOW_DEG
+        raise fail(
+            path,
+            "implausible-polytropic-exponent",
+            f"motored compression from {a:g} to {b:g} deg gives the polytropic exponent n = "
+            f"{n:.3g} with compression_ratio {geometry.compression_ratio:g}, outside [{lo:g}, "
+            f"{hi:g}] (1.25-1.40 +- 0.05): check [engine] compression_ratio (and bore, stroke, "
+            "conrod_mm) in campaign.toml, the TDC reference and the sensor's linearity",
+        )
 
 
 def fmep_bar_range(mean_piston_speed_m_per_s: float, pmax_bar: float) -> tuple[float, float]:

@@ -186,6 +186,11 @@ RULES: tuple[Rule, ...] = (
         "zero-torque-fired",
         "a fired measurement records torque_nm 0 at an OP planned above idle (> 5 N m)",
     ),
+    Rule(
+        "implausible-polytropic-exponent",
+        "the polytropic exponent of the motored compression (60-10 deg before TDC) with the "
+        "declared geometry outside [1.20, 1.45]",
+    ),
 )
 """Every rule id a bench file can break, with a one-line description (docs, rejected artefact)."""
 

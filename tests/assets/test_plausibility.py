@@ -185,6 +185,9 @@ CASES: tuple[Case, ...] = (
     # engine geometry (campaign.toml)
     Case("camp-cr-1.05", "implausible-engine", _campaign("compression_ratio", "compression_ratio = 1.05"), campaign_level=True),
     Case("camp-cyl-1e20", "implausible-engine", _campaign("cylinders", "cylinders = 100000000000000000000"), campaign_level=True),
+    # the declared geometry against the motored compression: CR 14 for the engine's 18 (its motored
+    # peak still within 0.4-1.3 x p_man CR^n; the fitted exponent ~1.5)
+    Case("camp-cr-14", "implausible-polytropic-exponent", _campaign("compression_ratio", "compression_ratio = 14.0"), campaign_level=True),
     Case("camp-stroke-m", "implausible-engine", _campaign("stroke_mm", "stroke_mm = 0.0955"), campaign_level=True),
 )  # fmt: skip
 

@@ -309,3 +309,24 @@ def test_fired_crank_angle_capture_labelled_motored_never_sets_tdc(tmp_path: Pat
     with pytest.raises(BenchDataError) as err:
         ca_tdc_shift_from_motored(CrankAngleCapture(Path("f.csv"), CRANK, fired), m, campaign)
     assert err.value.rule == "implausible-heat-release"
+
+
+def test_motored_polytropic_exponent_gate() -> None:
+    """The declared geometry against the motored compression: a polytrope of n = 1.33 fits back
+    to 1.33 with the geometry it was made with; declared with a compression ratio of 13 or 28 the
+    fit leaves [1.20, 1.45] (the peak estimate p_man CR^n accepts CR 14 to 30 for this capture)."""
+    p = cycle_bar(fired=False)
+    assert pb.motored_polytropic_exponent(CRANK, p, AJM) == pytest.approx(1.33, abs=1e-6)
+    pb.check_motored_exponent("m.tdms", CRANK, p, AJM)
+    pb.check_motored_exponent("m.tdms", CRANK, cycle_bar(False, n=1.25), AJM)
+    pb.check_motored_exponent("m.tdms", CRANK, cycle_bar(False, n=1.40), AJM)
+    for cr in (13.0, 28.0):
+        wrong = CylinderGeometry.from_mm(79.5, 95.5, 144.0, cr)
+        err = rule_of(pb.check_motored_exponent, "m.tdms", CRANK, p, wrong)
+        assert err.rule == "implausible-polytropic-exponent"
+        assert f"compression_ratio {cr:g}" in err.detail
+    # through the pegged-cycle gate of a motored capture; a fired one is not judged
+    wrong = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 28.0)
+    assert rule_of(pegged, p, "motored", wrong).rule == "implausible-polytropic-exponent"
+    pegged(cycle_bar(fired=True), "fired", wrong)
+    assert np.isnan(pb.motored_polytropic_exponent(CRANK, p, AJM, window_deg=(-60.0, -59.8)))

@@ -378,3 +378,21 @@ def test_depcik_passes_the_cross_checks_inside_a_measurement(depcik: dict) -> No
         DEPCIK, "p1", mode="fired", torque_nm=TORQUE_NM, planned_torque_nm=TORQUE_NM
     )
     print(f"Yanmar: eta_app {eta_pct:.1f} %, FMEP {imep - bmep:.2f} bar")
+
+
+def test_depcik_motoring_passes_the_motored_exponent_gate() -> None:
+    """The measured Yanmar motoring capture with its declared geometry (CR 21.2): polytropic
+    exponent 1.27 over 60-10 deg before TDC, within [1.20, 1.45]; declared as CR 30, 1.13."""
+    from pipelines.bench import plausibility as pb
+
+    data = np.loadtxt(SHARED_DATA / "external" / "depcik_yanmarL100V_motoring_raw.txt")
+    phi = data[:, 0] - TRUE_TDC_AT_RECORDED_DEG  # 0 = true TDC
+    mean_bar = data[:, 1:].mean(axis=1)
+    n = pb.motored_polytropic_exponent(phi, mean_bar, YANMAR)
+    assert n == pytest.approx(1.27, abs=0.01)
+    pb.check_motored_exponent(DEPCIK, phi, mean_bar, YANMAR)
+    pb.check_pegged_cycle(
+        DEPCIK, phi, mean_bar, YANMAR, mode="motored", intake_manifold_pressure_bar=1.0
+    )
+    wrong = dataclasses.replace(YANMAR, compression_ratio=30.0)
+    assert pb.motored_polytropic_exponent(phi, mean_bar, wrong) < 1.20
