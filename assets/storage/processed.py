@@ -103,13 +103,21 @@ def file_hash(path: Path, st: os.stat_result | None = None) -> str:
     return value
 
 
-def file_records(folder: Path) -> dict[str, list]:
+def file_records(folder: Path, known: Mapping[str, list] | None = None) -> dict[str, list]:
     """``{name: [size, mtime_ns, ctime_ns, inode, content hash]}`` of the files of
-    :func:`measurement_fingerprint`, as the processed record keeps them."""
+    :func:`measurement_fingerprint`, as the processed record keeps them. A file whose size,
+    mtime, ctime and inode are as in ``known`` (the measurement's previous record) keeps its
+    recorded hash without being read, by :func:`content_changed`'s rule (every write moves the
+    ctime): a run over an unchanged landing reads no file twice."""
     out: dict[str, list] = {}
     for name, p in _files(folder):
         st = p.stat()
-        out[name] = [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, file_hash(p, st)]
+        stamp = [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
+        held = (known or {}).get(name)
+        if isinstance(held, list) and len(held) == 5 and held[:4] == stamp:
+            out[name] = [*stamp, held[4]]
+        else:
+            out[name] = [*stamp, file_hash(p, st)]
     return out
 
 
@@ -229,7 +237,10 @@ def take_measurement(warehouse: str, landing: Path, key: str, run_id: str) -> No
     if not folder.is_dir():
         return
     fingerprint = measurement_fingerprint(folder)[0]
-    files = file_records(folder)  # read as the run takes them: the hashes of what it processed
+    previous = _read_json(processed_record_path(warehouse, key)) or {}
+    known = previous.get("files") if isinstance(previous.get("files"), dict) else None
+    # as the run takes them: the hashes of what it processed
+    files = file_records(folder, known)
     for step in BENCH_STEPS:
         _remove(_taking_path(warehouse, key, step))
     record = {

@@ -9,6 +9,8 @@ import shutil
 import time
 from pathlib import Path
 
+import pytest
+
 from assets.storage.files import partition_path
 from assets.storage.processed import (
     BENCH_STEPS,
@@ -104,3 +106,29 @@ def test_an_edit_that_keeps_size_and_mtime_is_seen(tmp_path: Path) -> None:
     ((changed, fingerprint),) = plan.changed
     assert changed == key and fingerprint.startswith(measurement_fingerprint(landing / key)[0])
     assert plan_tick(landing, wh, seen=plan.cursor, known=[key], settle_s=5).changed == []
+
+
+def test_a_second_take_of_unchanged_files_reads_none_of_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import assets.storage.processed as processed
+
+    key = "bench3/p2_DF90"
+    landing, wh = _landing(tmp_path, key), str(tmp_path / "wh")
+    take_measurement(wh, landing, key, "run-a")
+    for step in BENCH_STEPS:
+        partition_path(wh, step, key).parent.mkdir(parents=True, exist_ok=True)
+        partition_path(wh, step, key).write_bytes(b"PAR1")
+        step_done(wh, key, step, "run-a")
+    first = processed_records(wh)[key]["files"]
+
+    def read_again(path: Path, st: object = None) -> str:
+        raise AssertionError(f"{path} hashed again though unchanged")
+
+    monkeypatch.setattr(processed, "file_hash", read_again)
+    take_measurement(wh, landing, key, "run-b")  # the recorded hashes reused
+    assert taking_records(wh)[key]["files"] == first
+    monkeypatch.undo()
+    (landing / key / "pressure.csv").write_text("edited\n")  # a write moves the ctime: read it
+    take_measurement(wh, landing, key, "run-c")
+    assert taking_records(wh)[key]["files"]["pressure.csv"][4] != first["pressure.csv"][4]
