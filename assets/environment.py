@@ -250,9 +250,9 @@ VARIABLES: dict[str, Variable] = {
         "10", "seconds a measurement's files must rest before the sensor", Number(0)
     ),
     "CYCLEBENCH_SENSOR_INTERVAL_S": Variable(
-        "5",
+        "3",
         "seconds between two landing_sensor ticks (read as the code location loads; Dagster's "
-        "sensor daemon looks every 5 s, so less has no effect)",
+        "sensor daemon looks every 5 s: below that, it ticks on every look)",
         Integer(1),
     ),
     "CYCLEBENCH_REPROCESS_CRON": Variable("0 2 * * *", "cron of nightly_reprocessing", Cron()),

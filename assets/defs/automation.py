@@ -1,8 +1,10 @@
 """Sensor-driven and scheduled reprocessing. One switch: ``landing_sensor``.
 
 - ``landing_sensor`` (off by default): watches ``CYCLEBENCH_LANDING`` every
-  ``CYCLEBENCH_SENSOR_INTERVAL_S`` seconds (default 5, the period of Dagster's sensor daemon
-  loop: a new measurement waits for two ticks on its way to the report). A measurement is
+  ``CYCLEBENCH_SENSOR_INTERVAL_S`` seconds (default 3: Dagster's sensor daemon looks every 5 s
+  and ticks when the interval has passed since the last tick, so an interval of 5 ticked every
+  5 or 10 s and one below 5 ticks on every look; a new measurement waits for two ticks on its way
+  to the report). A measurement is
   complete when its ``measurement.toml`` and pressure file exist and none of its files changed for
   ``CYCLEBENCH_SETTLE_S`` seconds (default 10). What is already processed is known from the
   warehouse (:mod:`assets.storage.processed`: a bench run, whoever launched it, records the
