@@ -13,18 +13,15 @@ and both succeed; and the runs the UI lists must be rows of the database's ``run
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
-import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from urllib.parse import urlsplit, urlunsplit
 
 import dagster as dg
 import pytest
 from campaigns import SMALL_N_CYCLES, Campaign
-from test_ui_server import LAUNCH, free_port, graphql, stop_process_group
+from test_ui_server import LAUNCH, graphql, launch_ui, stop_process_group, wait_until
 
 from assets.instance import POSTGRES_URL_VARIABLE, dagster_yaml, ensure_dagster_home
 
@@ -39,15 +36,6 @@ START_SENSOR = """mutation($s: SensorSelector!) { startSensor(sensorSelector: $s
   __typename ... on Sensor { id sensorState { status } } ... on PythonError { message } } }"""
 TICKS = """query($s: SensorSelector!) { sensorOrError(sensorSelector: $s) { ... on Sensor {
   sensorState { ticks(limit: 20) { status runIds error { message } } } } } }"""
-
-
-def _wait(what: str, until: Callable[[], object], log: Path, timeout_s: float = 300) -> object:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if value := until():
-            return value
-        time.sleep(0.5)
-    raise AssertionError(f"{what}: not within {timeout_s} s\n" + log.read_text()[-6000:])
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +86,6 @@ def server(
     """``cyclebench ui`` on the PostgreSQL instance: the sensor's run and a second one beside it."""
     root = tmp_path_factory.mktemp("postgres_instance")
     wh, log = root / "wh", root / "ui.log"
-    port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
     env |= {
         POSTGRES_URL_VARIABLE: postgres_url,
@@ -107,30 +94,8 @@ def server(
         "CYCLEBENCH_SENSOR_INTERVAL_S": "1",
         "CYCLEBENCH_CYCLE_FIGURES": "0",
     }
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "cyclebench.cli", "ui", "--warehouse", str(wh),
-         "--landing", str(small_campaign.landing), "--port", str(port)],
-        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )  # fmt: skip
-    url = f"http://127.0.0.1:{port}"
+    proc, url, repo = launch_ui(wh, small_campaign.landing, env, log)
     try:
-
-        def repository() -> dict | None:
-            try:
-                data = graphql(
-                    url,
-                    "{ repositoriesOrError { ... on RepositoryConnection "
-                    "{ nodes { name location { name } } } } }",
-                    timeout=5,
-                )
-            except OSError:
-                assert proc.poll() is None, log.read_text()
-                return None
-            return (data["repositoriesOrError"].get("nodes") or [None])[0]
-
-        repo = _wait("the UI", repository, log, timeout_s=240)
-        assert isinstance(repo, dict)
         info = {"location": repo["location"]["name"], "repository": repo["name"], "log": log}
         selector = {
             "repositoryLocationName": info["location"],
@@ -145,7 +110,7 @@ def server(
             assert all(t["status"] != "FAILURE" for t in ticks), ticks
             return next((t["runIds"][0] for t in ticks if t["runIds"]), None)
 
-        sensor_run_id = _wait("a tick that starts a run", sensor_run, log)
+        sensor_run_id = wait_until("a tick that starts a run", sensor_run, log)
         # a second run while the sensor's runs: drive_cycle_job, which shares no partition with it
         params = {
             "selector": {
@@ -164,8 +129,8 @@ def server(
                         if r["runId"] == run_id), None)  # fmt: skip
             return run if run and run["status"] in ("SUCCESS", "FAILURE", "CANCELED") else None
 
-        sensor_run = _wait("the sensor's run", lambda: finished(sensor_run_id), log)
-        other_run = _wait("the drive-cycle run", lambda: finished(other_run_id), log)
+        sensor_run = wait_until("the sensor's run", lambda: finished(sensor_run_id), log)
+        other_run = wait_until("the drive-cycle run", lambda: finished(other_run_id), log)
         yield {
             "url": url, "log": log, "sensor_run": sensor_run, "other_run": other_run,
             "runs": graphql(url, RUNS)["runsOrError"]["results"], "postgres_url": postgres_url,

@@ -13,8 +13,6 @@ from __future__ import annotations
 import base64
 import os
 import shutil
-import subprocess
-import sys
 import time
 import urllib.parse
 from collections.abc import Callable, Iterator
@@ -24,7 +22,7 @@ import pytest
 from campaigns import ProcessedCampaign
 from pipeline_cli import query
 from test_ui_browser import CHROMEDRIVER, CHROMIUM, _wd, browser
-from test_ui_server import free_port, graphql, stop_process_group
+from test_ui_server import graphql, launch_ui, stop_process_group, wait_until
 
 # the processed campaign is built once for its xdist group (tests/conftest.py)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]
@@ -44,15 +42,6 @@ def _runs(url: str) -> list[dict]:
     return graphql(url, RUNS)["runsOrError"]["results"]
 
 
-def _wait(what: str, until: Callable[[], object], log: Path, timeout_s: float = 300) -> object:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if value := until():
-            return value
-        time.sleep(0.5)
-    raise AssertionError(f"{what}: not within {timeout_s} s\n" + log.read_text()[-6000:])
-
-
 @pytest.fixture(scope="module")
 def automated(
     tmp_path_factory: pytest.TempPathFactory,
@@ -60,37 +49,15 @@ def automated(
 ) -> Iterator[dict]:
     root = tmp_path_factory.mktemp("ui_automation")
     copy = copy_processed_campaign(root / "copy")
-    port, log = free_port(), root / "ui.log"
+    log = root / "ui.log"
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
     env |= {
         "CYCLEBENCH_MIN_CYCLES": "18",  # as the campaign was processed (tests/pipeline_cli.py)
         "CYCLEBENCH_SETTLE_S": str(SETTLE_S),
         "CYCLEBENCH_SENSOR_INTERVAL_S": str(INTERVAL_S),
     }
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "cyclebench.cli", "ui", "--warehouse", str(copy.wh),
-         "--landing", str(copy.landing), "--port", str(port)],
-        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )  # fmt: skip
-    url = f"http://127.0.0.1:{port}"
+    proc, url, repo = launch_ui(copy.wh, copy.landing, env, log)
     try:
-
-        def repository() -> dict | None:
-            try:
-                data = graphql(
-                    url,
-                    "{ repositoriesOrError { ... on RepositoryConnection "
-                    "{ nodes { name location { name } } } } }",
-                    timeout=5,
-                )
-            except OSError:
-                assert proc.poll() is None, log.read_text()
-                return None
-            return (data["repositoriesOrError"].get("nodes") or [None])[0]
-
-        repo = _wait("the UI", repository, log, timeout_s=240)
-        assert isinstance(repo, dict)
         before = {r["runId"] for r in _runs(url)}
         sensor = {
             "repositoryLocationName": repo["location"]["name"],
@@ -105,7 +72,7 @@ def automated(
             found = graphql(url, TICKS, {"s": sensor})["sensorOrError"]["sensorState"]["ticks"]
             return [t for t in found if t["status"] != "STARTED"]
 
-        first = _wait("a first landing_sensor tick", ticks, log)
+        first = wait_until("a first landing_sensor tick", ticks, log)
         assert all(t["status"] != "FAILURE" for t in first), first  # type: ignore[union-attr]
         # a new measurement: a repeat of p1 DF100, copied in with its files' times
         new = f"{copy.folder.name}/p1_DF100_repeat"
@@ -119,11 +86,11 @@ def automated(
                         return run
             return None
 
-        bench = _wait(
+        bench = wait_until(
             "the new measurement's bench_job run", lambda: finished("bench_job", copied_at), log
         )
         assert isinstance(bench, dict)
-        cross = _wait(
+        cross = wait_until(
             "the cross_fuel_job run after it",
             lambda: finished("cross_fuel_job", bench["endTime"] - 1.0),
             log,

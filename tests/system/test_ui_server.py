@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import polars as pl
@@ -78,42 +78,38 @@ def stop_process_group(proc: subprocess.Popen) -> None:
     proc.wait(timeout=10)
 
 
-def start_ui(root: Path, campaign: Campaign) -> tuple[subprocess.Popen, str, dict]:
-    """The campaign's landing (one OP x two fuels + motored: tests/conftest.py's small_campaign,
-    read-only), its partitions registered in the instance the UI uses under ``root/wh``, and
-    ``cyclebench ui`` started on a free port; returns (process, url, info)."""
-    landing, wh = campaign.landing, root / "wh"
-    home = wh / ".dagster"
-    keys = register_campaign(home, landing)
+def wait_until(what: str, until: Callable[[], object], log: Path, timeout_s: float = 300) -> object:
+    """``until()``'s first true value, asked every 0.5 s; after ``timeout_s`` an error naming
+    ``what`` with the end of the UI's ``log``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if value := until():
+            return value
+        time.sleep(0.5)
+    raise AssertionError(f"{what}: not within {timeout_s} s\n" + log.read_text()[-6000:])
+
+
+def launch_ui(
+    wh: Path, landing: Path, env: dict[str, str], log: Path, *, timeout_s: float = 240
+) -> tuple[subprocess.Popen, str, dict]:
+    """``cyclebench ui`` over ``wh`` and ``landing`` on a free loopback port with ``env``, its
+    output in ``log``, waited for until it lists its repository: (the process, its URL, the
+    repository node ``{name, location {name}}``). The process is stopped if the UI exits or does
+    not come up within ``timeout_s``; otherwise stopping it is the caller's
+    (:func:`stop_process_group`)."""
     port = free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
-    env["CYCLEBENCH_MIN_CYCLES"] = str(N_CYCLES - 6)
-    log = (root / "ui.log").open("w")
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "cyclebench.cli",
-            "ui",
-            "--warehouse",
-            str(wh),
-            "--landing",
-            str(landing),
-            "--port",
-            str(port),
-        ],
-        cwd=REPO,
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
+        [sys.executable, "-m", "cyclebench.cli", "ui", "--warehouse", str(wh),
+         "--landing", str(landing), "--port", str(port)],
+        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT,
         start_new_session=True,
-    )
+    )  # fmt: skip
     url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 240
+    deadline = time.monotonic() + timeout_s
     try:
         while True:
             if proc.poll() is not None:
-                raise AssertionError("cyclebench ui exited:\n" + (root / "ui.log").read_text())
+                raise AssertionError("cyclebench ui exited:\n" + log.read_text())
             try:
                 data = graphql(
                     url,
@@ -123,21 +119,33 @@ def start_ui(root: Path, campaign: Campaign) -> tuple[subprocess.Popen, str, dic
                 )
                 nodes = data["repositoriesOrError"].get("nodes") or []
                 if nodes:
-                    break
+                    return proc, url, nodes[0]
             except OSError:
                 pass
             if time.monotonic() > deadline:
-                raise AssertionError("no UI after 240 s:\n" + (root / "ui.log").read_text())
+                raise AssertionError(f"no UI after {timeout_s:.0f} s:\n" + log.read_text())
             time.sleep(1)
     except BaseException:
         stop_process_group(proc)
         raise
+
+
+def start_ui(root: Path, campaign: Campaign) -> tuple[subprocess.Popen, str, dict]:
+    """The campaign's landing (one OP x two fuels + motored: tests/conftest.py's small_campaign,
+    read-only), its partitions registered in the instance the UI uses under ``root/wh``, and
+    ``cyclebench ui`` started on a free port; returns (process, url, info)."""
+    landing, wh = campaign.landing, root / "wh"
+    home = wh / ".dagster"
+    keys = register_campaign(home, landing)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("CYCLEBENCH_", "DAGSTER_"))}
+    env["CYCLEBENCH_MIN_CYCLES"] = str(N_CYCLES - 6)
+    proc, url, repository = launch_ui(wh, landing, env, root / "ui.log")
     info = {
         "keys": keys,
         "wh": wh,
         "home": home,
-        "repository": nodes[0]["name"],
-        "location": nodes[0]["location"]["name"],
+        "repository": repository["name"],
+        "location": repository["location"]["name"],
         "log": root / "ui.log",
     }
     return proc, url, info
