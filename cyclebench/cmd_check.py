@@ -34,12 +34,12 @@ def cmd_check(args: argparse.Namespace) -> int:
     from assets.storage.health import check_warehouse
 
     report = check_warehouse(warehouse.resolve(), progress=print)
-    views_failed = report.views_failed or {}
+    views_failed = report.views_failed
     for name, reason in views_failed.items():
         print(f"view {name} fails: {reason}", file=sys.stderr)
-    n_aside = len(report.set_aside or [])
+    n_aside = len(report.set_aside)
     print(
-        f"checked {report.files} Parquet files and {len(report.views_ok or []) + len(views_failed)} "
+        f"checked {report.files} Parquet files and {len(report.views_ok) + len(views_failed)} "
         f"views of {warehouse}: {n_aside} file(s) set aside"
         + (
             " (run `cyclebench run` or let landing_sensor tick to write them again)"

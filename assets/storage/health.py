@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -40,6 +40,8 @@ class Damaged:
 
     path: Path
     reason: str
+    deep: bool = False
+    """Found by decoding every page (else by the footer alone)."""
 
     def measurement_key(self, root: Path) -> str | None:
         """``campaign/measurement`` of a per-measurement partition file, else None."""
@@ -69,7 +71,9 @@ def parquet_problem(path: Path, *, deep: bool) -> str | None:
             pq.read_table(path, page_checksum_verification=True)
         else:
             pq.read_metadata(path)
-    except Exception as exc:
+    except FileNotFoundError:  # replaced or removed since it was listed: nothing damaged
+        return None
+    except Exception as exc:  # any reader failure is the file's damage
         return f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
     return None
 
@@ -81,17 +85,20 @@ def damaged_files(root: Path, *, deep: bool = False) -> list[Damaged]:
     for path in parquet_files(root):
         reason = parquet_problem(path, deep=deep)
         if reason is not None:
-            found.append(Damaged(path, reason))
+            found.append(Damaged(path, reason, deep))
     return found
 
 
 def set_aside(root: Path, damaged: list[Damaged]) -> list[str]:
     """Move each damaged file to ``<root>/.damaged/`` (a file already there gets a numbered
     name) and forget the processed record of its measurement; one line per file saying what
-    happened and what writes it again."""
+    happened and what writes it again. Each is read again under the lock first: a run may have
+    replaced it with a good file since it was found."""
     lines = []
     with warehouse_lock(root):
         for item in damaged:
+            if parquet_problem(item.path, deep=item.deep) is None:
+                continue
             relative = item.path.relative_to(root)
             target = root / DAMAGED_DIR / relative
             n = 1
@@ -131,9 +138,9 @@ class CheckReport:
     views that do not (with the reason)."""
 
     files: int = 0
-    set_aside: list[str] | None = None
-    views_ok: list[str] | None = None
-    views_failed: dict[str, str] | None = None
+    set_aside: list[str] = field(default_factory=list)
+    views_ok: list[str] = field(default_factory=list)
+    views_failed: dict[str, str] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -150,7 +157,6 @@ def check_warehouse(root: Path, *, progress: Callable[[str], None] = print) -> C
     report = CheckReport(files=sum(1 for _ in parquet_files(root)))
     report.set_aside = heal(root, deep=True, progress=progress)
     warehouse_views.rebuild_views(root)
-    report.views_ok, report.views_failed = [], {}
     con = warehouse_views.connect_read_only(root)
     try:
         names = [

@@ -100,3 +100,19 @@ def test_check_refuses_what_is_not_a_local_warehouse(tmp_path: Path, warehouse: 
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "--warehouse" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_a_file_repaired_or_removed_since_the_scan_is_left_alone(tmp_path: Path) -> None:
+    from assets.storage.health import set_aside
+
+    good = pl.DataFrame({"x": [1.0, 2.0]})
+    for name in ("rewritten", "removed"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "data.parquet").write_bytes(b"PAR1")
+    found = damaged_files(tmp_path)
+    assert len(found) == 2
+    good.write_parquet(tmp_path / "rewritten" / "data.parquet")  # a run wrote it meanwhile
+    (tmp_path / "removed" / "data.parquet").unlink()
+    assert set_aside(tmp_path, found) == []
+    assert pl.read_parquet(tmp_path / "rewritten" / "data.parquet").equals(good)
+    assert not (tmp_path / DAMAGED_DIR).exists()
