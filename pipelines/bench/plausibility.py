@@ -42,7 +42,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench.rules import fail
+from pipelines.combustion.friction import chen_flynn_fmep_pa
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.units import PA_PER_BAR
 
 # ----------------------------------------------------------------------------- engine geometry
 
@@ -154,16 +156,6 @@ FMEP_BAR_MIN = -0.2
 """Floor of FMEP = IMEP_net - BMEP of a fired measurement: the indicated work pays for the brake
 work and friction, so FMEP > 0; -0.2 bar allows for the IMEP error of a 0.2 deg TDC error. The
 asset check keeps the 0.3-3.5 bar band."""
-CHEN_FLYNN_A_BAR = 0.40
-CHEN_FLYNN_B = 0.005
-CHEN_FLYNN_C_BAR_S_PER_M = 0.09
-CHEN_FLYNN_D_BAR_S2_PER_M2 = 9.0e-4
-"""The friction correlation of Chen & Flynn (SAE 650733, 1965), FMEP = A + B p_max + C S_p +
-D S_p^2 (p_max in bar, S_p the mean piston speed in m/s), with constants of a small automotive DI
-diesel: 1.0-1.6 bar over S_p = 4-7 m/s and ~2.2 bar at 12.7 m/s (4,000 rpm of a 95.5 mm stroke),
-the band Heywood (*Internal Combustion Engine Fundamentals*, the chapter on engine friction) gives
-for automotive diesels, about 1 bar at 1,000 rpm rising to about 2.5 bar at 4,000 rpm with the
-piston speed (the synthetic bench assumes the same constants)."""
 FMEP_CORRELATION_FACTOR = 2.0
 FMEP_CORRELATION_ALLOWANCE_BAR = 0.5
 """Ceiling of a fired measurement's FMEP at its speed and peak pressure: twice the Chen-Flynn
@@ -460,16 +452,11 @@ def check_motored_exponent(
 def fmep_bar_range(mean_piston_speed_m_per_s: float, pmax_bar: float) -> tuple[float, float]:
     """The plausible FMEP of a fired measurement at its mean piston speed S_p (m/s) and peak
     pressure (bar): [:data:`FMEP_BAR_MIN`, 2 x FMEP_CF + 0.5 bar], FMEP_CF = A + B p_max + C S_p
-    + D S_p^2 the Chen-Flynn correlation (Chen & Flynn, SAE 650733; constants
-    :data:`CHEN_FLYNN_A_BAR` ..., ceiling :data:`FMEP_CORRELATION_FACTOR`,
+    + D S_p^2 the Chen-Flynn correlation (:func:`pipelines.combustion.friction.chen_flynn_fmep_pa`;
+    ceiling :data:`FMEP_CORRELATION_FACTOR`,
     :data:`FMEP_CORRELATION_ALLOWANCE_BAR`)."""
     sp = float(mean_piston_speed_m_per_s)
-    fmep_cf_bar = (
-        CHEN_FLYNN_A_BAR
-        + CHEN_FLYNN_B * float(pmax_bar)
-        + CHEN_FLYNN_C_BAR_S_PER_M * sp
-        + CHEN_FLYNN_D_BAR_S2_PER_M2 * sp * sp
-    )
+    fmep_cf_bar = chen_flynn_fmep_pa(float(pmax_bar) * PA_PER_BAR, sp) / PA_PER_BAR
     return FMEP_BAR_MIN, FMEP_CORRELATION_FACTOR * fmep_cf_bar + FMEP_CORRELATION_ALLOWANCE_BAR
 
 

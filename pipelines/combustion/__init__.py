@@ -3,6 +3,7 @@
 
 - ``geometry``: the slider-crank cylinder volume and its derivative;
 - ``thermodynamics``: gamma laws, trapped mass, wall heat transfer;
+- ``friction``: friction mean effective pressure (the Chen-Flynn correlation);
 - ``gas_properties``: caloric data of the charge from its composition (NASA polynomials, Justi);
 - ``trapped_mass``: trapped mass and IVC temperature (logged air flow, or an assumed temperature);
 - ``heat_release``: apparent net and gross heat release (Eq. 17), the filter, the fuel burn;

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from pipelines.combustion.friction import chen_flynn_fmep_pa
 from pipelines.combustion.gas_properties import (
     DEFAULT_LAMBDA,
     ChargeProperties,
@@ -51,13 +52,6 @@ from pipelines.exhaust.fuels import (
 )
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.engine_model import CRANK_STEP_DEG
-from pipelines.units import PA_PER_BAR
-
-# Chen-Flynn constants (assumed, see module docstring), bar and m/s
-CHEN_FLYNN_A_BAR = 0.40
-CHEN_FLYNN_B = 0.005
-CHEN_FLYNN_C_BAR_S_PER_M = 0.09
-CHEN_FLYNN_D_BAR_S2_PER_M2 = 9.0e-4
 
 CO_LHV_J_PER_MOL = 283.0e3
 """CO + 1/2 O2 -> CO2, 283.0 kJ/mol (NIST WebBook, standard enthalpy of reaction)."""
@@ -71,19 +65,6 @@ RESIDUAL_FRACTION = 0.03
 def brake_mean_effective_pressure_pa(torque_nm: float, displacement_total_m3: float) -> float:
     """BMEP = 2 pi n_R T / V_D with n_R = 2 revolutions per cycle (Heywood ch. 2)."""
     return 4.0 * math.pi * torque_nm / displacement_total_m3
-
-
-def chen_flynn_fmep_pa(peak_pressure_pa: float, mean_piston_speed: float) -> float:
-    """FMEP = A + B p_max + C S_p + D S_p^2 (Chen & Flynn, SAE 650733; constants assumed, see
-    the module docstring), p_max in bar, S_p in m/s, result in Pa."""
-    sp = mean_piston_speed
-    fmep_bar = (
-        CHEN_FLYNN_A_BAR
-        + CHEN_FLYNN_B * peak_pressure_pa / PA_PER_BAR
-        + CHEN_FLYNN_C_BAR_S_PER_M * sp
-        + CHEN_FLYNN_D_BAR_S2_PER_M2 * sp * sp
-    )
-    return fmep_bar * PA_PER_BAR
 
 
 def intake_manifold_pressure_pa(
