@@ -27,6 +27,19 @@ from typing import Any
 import polars as pl
 from pipeline_cli import cli
 
+PER_MEASUREMENT_CHECKS = {
+    ("pressure_cycles", "enough_valid_cycles"): "all",
+    ("pressure_cycles", "pegged_at_manifold_pressure"): "all",
+    ("combustion_metrics", "burn_order"): "fired",
+    ("combustion_metrics", "imep_consistent_with_torque"): "fired",
+    ("combustion_metrics", "motored_heat_release_near_zero"): "motored",
+    ("combustion_metrics", "combustion_efficiency_agreement"): "fired",
+    ("substitution_ratio", "sr_within_tolerance"): "fired",
+    ("emissions", "lambdas_and_carbon_balance"): "fired",
+}
+"""The checks evaluated per measurement in the run's verdict, and the recordings each applies to
+(the others are skipped: no evaluation)."""
+
 CAMPAIGN = "golf4-ajm-synthetic"
 BENCH_N_CYCLES = 24
 SMALL_N_CYCLES = 20

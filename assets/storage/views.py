@@ -91,6 +91,15 @@ def artefact_names(root: Path) -> list[str]:
     )
 
 
+QUESTION_MACROS = (
+    # p1, p2, ..., p10 and DF100, DF90, ...: the natural order of pipelines/ordering.py
+    "CREATE OR REPLACE MACRO trailing_number(name) AS"
+    " try_cast(regexp_extract(name, '(\\d+)$', 1) AS INTEGER)",
+)
+"""The macros the questions of ``sql/`` use, made before them (and in ``views.sql``):
+``trailing_number(name)``, the number that ends an OP's or a fuel's name (NULL if none)."""
+
+
 def question_files(sql_dir: Path = SQL_DIR) -> list[Path]:
     return sorted(p for p in sql_dir.glob("*.sql") if _IDENTIFIER.match(p.stem))
 
@@ -230,6 +239,9 @@ def create_question_views(
     creates what it can, until a pass creates nothing; what is left is skipped with its error."""
     report = report if report is not None else {"artefacts": [], "questions": [], "skipped": []}
     done = statements if statements is not None else []
+    for macro in QUESTION_MACROS:
+        con.execute(macro)
+        done.append(macro)
     pending = question_files(sql_dir)
     errors: dict[str, str] = {}
     while pending:

@@ -75,6 +75,28 @@ def _metric(label: str, unit: str = "", decimals: int = 3, **kind: bool) -> Quan
 
 
 CA = "°CA"
+
+_CYCLE_SPECIES = (("nox", "NOx", 3), ("co", "CO", 3), ("co2", "CO2", 1))
+"""The cycle's g/km species: column stem, label, decimals."""
+_CYCLE_FUELS = (("diesel", "Diesel"), ("gas", "Gas"))
+"""The cycle's l/100 km fuels: column stem, label."""
+_CYCLE_PARTS = (
+    ("", ""),
+    ("_covered", " covered"),
+    ("_uncovered", " uncovered"),
+    ("_idle", " idle"),
+    ("_overrun", " overrun"),
+    ("_paper", " paper's way"),
+)
+"""The parts of a cycle figure (pipelines.exhaust.cycle_results): column suffix, label suffix."""
+_CYCLE_U_PARTS = (
+    ("", ""),
+    ("_covered", " covered"),
+    ("_instrument", " instrument"),
+    ("_model", " model"),
+)
+"""The parts of a cycle figure's standard uncertainty: column suffix, label suffix."""
+
 QUANTITIES: dict[str, Quantity] = {
     # keys
     "campaign": _q("Campaign"),
@@ -228,15 +250,8 @@ QUANTITIES: dict[str, Quantity] = {
             uncertain=part in ("", "_covered"),
             headline=part == "" or (s != "co" and part in ("_covered", "_paper")),
         )
-        for s, label, d in (("nox", "NOx", 3), ("co", "CO", 3), ("co2", "CO2", 1))
-        for part, name in (
-            ("", ""),
-            ("_covered", " covered"),
-            ("_uncovered", " uncovered"),
-            ("_idle", " idle"),
-            ("_overrun", " overrun"),
-            ("_paper", " paper's way"),
-        )
+        for s, label, d in _CYCLE_SPECIES
+        for part, name in _CYCLE_PARTS
     },
     **{
         f"{f}{part}_l_per_100km": _q(
@@ -246,35 +261,18 @@ QUANTITIES: dict[str, Quantity] = {
             uncertain=part in ("", "_covered"),
             headline=part == "",
         )
-        for f, label in (("diesel", "Diesel"), ("gas", "Gas"))
-        for part, name in (
-            ("", ""),
-            ("_covered", " covered"),
-            ("_uncovered", " uncovered"),
-            ("_idle", " idle"),
-            ("_overrun", " overrun"),
-            ("_paper", " paper's way"),
-        )
+        for f, label in _CYCLE_FUELS
+        for part, name in _CYCLE_PARTS
     },
     **{
         f"u_{s}{part}_g_per_km": _q(f"u({label}{name})", "g/km", d, headline=part == "")
-        for s, label, d in (("nox", "NOx", 3), ("co", "CO", 3), ("co2", "CO2", 1))
-        for part, name in (
-            ("", ""),
-            ("_covered", " covered"),
-            ("_instrument", " instrument"),
-            ("_model", " model"),
-        )
+        for s, label, d in _CYCLE_SPECIES
+        for part, name in _CYCLE_U_PARTS
     },
     **{
         f"u_{f}{part}_l_per_100km": _q(f"u({label}{name})", "l/100 km", 2)
-        for f, label in (("diesel", "Diesel"), ("gas", "Gas"))
-        for part, name in (
-            ("", ""),
-            ("_covered", " covered"),
-            ("_instrument", " instrument"),
-            ("_model", " model"),
-        )
+        for f, label in _CYCLE_FUELS
+        for part, name in _CYCLE_U_PARTS
     },
     "nox_from_measured_ops_pct": _q("NOx from measured OPs", "%", 1),
     "co2_from_measured_ops_pct": _q("CO2 from measured OPs", "%", 1, headline=True),

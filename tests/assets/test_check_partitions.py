@@ -19,6 +19,7 @@ import subprocess
 import sys
 
 import pytest
+from campaigns import PER_MEASUREMENT_CHECKS as RUN_VERDICT_CHECKS
 from campaigns import Campaign, displacement_m3, plant_fmep
 from pipeline_cli import cli
 
@@ -29,18 +30,8 @@ FMEP_TARGET_BAR = 0.05
 """Between the gate's floor (-0.2 bar, pipelines.bench.plausibility.FMEP_BAR_MIN) and the
 check's (0.3 bar, pipelines.combustion.metrics.check_fmep_plausible): caught, not set aside."""
 
-PER_MEASUREMENT_CHECKS = {
-    ("pressure_cycles", "enough_valid_cycles"): "all",
-    ("pressure_cycles", "pegged_at_manifold_pressure"): "all",
-    ("motored_tdc", "tdc_found"): "all",
-    ("combustion_metrics", "burn_order"): "fired",
-    ("combustion_metrics", "imep_consistent_with_torque"): "fired",
-    ("combustion_metrics", "motored_heat_release_near_zero"): "motored",
-    ("combustion_metrics", "combustion_efficiency_agreement"): "fired",
-    ("substitution_ratio", "sr_within_tolerance"): "fired",
-    ("emissions", "lambdas_and_carbon_balance"): "fired",
-}
-"""Each check and the recordings it applies to (the others are skipped: no evaluation)."""
+PER_MEASUREMENT_CHECKS = {("motored_tdc", "tdc_found"): "all", **RUN_VERDICT_CHECKS}
+"""Each check and the recordings it applies to: the run's per-measurement verdicts and TDC."""
 
 READ_PARTITION_STATUS = """
 import json, sys, warnings

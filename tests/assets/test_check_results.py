@@ -8,21 +8,10 @@ import subprocess
 import sys
 
 import pytest
-from campaigns import ProcessedCampaign
+from campaigns import PER_MEASUREMENT_CHECKS, ProcessedCampaign
 
 # one xdist worker for every user of processed_campaign: one `cyclebench run` for all of them
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]
-
-PER_MEASUREMENT_CHECKS = {
-    ("pressure_cycles", "enough_valid_cycles"): "all",
-    ("pressure_cycles", "pegged_at_manifold_pressure"): "all",
-    ("combustion_metrics", "burn_order"): "fired",
-    ("combustion_metrics", "imep_consistent_with_torque"): "fired",
-    ("combustion_metrics", "motored_heat_release_near_zero"): "motored",
-    ("combustion_metrics", "combustion_efficiency_agreement"): "fired",
-    ("substitution_ratio", "sr_within_tolerance"): "fired",
-    ("emissions", "lambdas_and_carbon_balance"): "fired",
-}
 
 READ_EVALUATIONS = """
 import json, sys, warnings

@@ -5,41 +5,18 @@ import subprocess
 import sys
 from pathlib import Path
 
-import dagster as dg
 import duckdb
 import polars as pl
 import pytest
-from upath import UPath
-
-from assets.definitions import load_asset_definitions
-from assets.io_manager import ParquetWarehouseIOManager
-from assets.resources import CyclebenchSettings
+from drive_cycle_group import materialize_drive_cycle
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _materialize(warehouse: Path, run_config: dict | None = None) -> dg.ExecuteInProcessResult:
-    defs = load_asset_definitions()  # as the code location loads them; the cycle group only
-    assets_ = [
-        a for a in defs.assets or [] if set(a.group_names_by_key.values()) == {"drive_cycle"}
-    ]
-    keys = {k for a in assets_ for k in a.keys}
-    checks = [c for c in defs.asset_checks or [] if {k.asset_key for k in c.check_keys} <= keys]
-    return dg.materialize(
-        assets_ + checks,
-        instance=dg.DagsterInstance.ephemeral(),
-        resources={
-            "warehouse_io": ParquetWarehouseIOManager(base_path=UPath(warehouse)),
-            "settings": CyclebenchSettings(warehouse=str(warehouse), landing=str(warehouse / "l")),
-        },
-        run_config=run_config,
-    )
 
 
 @pytest.fixture(scope="module")
 def warehouse(tmp_path_factory: pytest.TempPathFactory) -> Path:
     wh = tmp_path_factory.mktemp("cycle_wh")
-    result = _materialize(wh)
+    result = materialize_drive_cycle(wh)
     assert result.success
     checks = {e.check_name: e.passed for e in result.get_asset_check_evaluations()}
     assert checks == {
@@ -145,7 +122,7 @@ def test_grid_steps_are_asset_config(tmp_path: Path) -> None:
             }
         }
     }
-    assert _materialize(tmp_path, run_config=config).success
+    assert materialize_drive_cycle(tmp_path, run_config=config).success
     ops = pl.read_parquet(tmp_path / "operating_points" / "data.parquet")
     assert ops.height == 3
     assert (ops["speed_high_rpm"] - ops["speed_low_rpm"]).unique().to_list() == [500.0]

@@ -14,6 +14,8 @@ import duckdb
 import polars as pl
 import pytest
 
+from assets.storage.views import QUESTION_MACROS
+
 SQL_DIR = Path(__file__).resolve().parents[2] / "sql"
 QUESTIONS = (  # a question another reads first
     "metrics_by_op_and_fuel", "change_vs_df100", "change_vs_campaign", "substitution_ratio_table", "cycle_weighted_by_fuel",
@@ -165,7 +167,9 @@ def con() -> duckdb.DuckDBPyConnection:
     for name, frame in tables.items():
         c.register(f"{name}_frame", frame.to_arrow())
         c.execute(f"CREATE VIEW {name} AS SELECT * FROM {name}_frame")
-    for path in FILES:  # as the warehouse does: a view per file, named after its stem
+    for macro in QUESTION_MACROS:  # as the warehouse does: its macros, then a view per file
+        c.execute(macro)
+    for path in FILES:  # named after its stem
         c.execute(f"CREATE VIEW {path.stem} AS {path.read_text().strip().rstrip(';')}")
     yield c
     c.close()

@@ -14,6 +14,7 @@ import polars as pl
 import pytest
 from campaigns import ProcessedCampaign
 
+from assets.storage.views import QUESTION_MACROS
 from pipelines.core.quantities import CRANK_ANGLE_POSITIONS
 
 SQL_DIR = Path(__file__).resolve().parents[2] / "sql"
@@ -48,6 +49,8 @@ def _change(
 def _query(em: pl.DataFrame, cm: pl.DataFrame, view: str) -> pl.DataFrame:
     """``view`` (a file of sql/) over ``em`` as emissions and ``cm`` as combustion_metrics."""
     con = duckdb.connect()
+    for macro in QUESTION_MACROS:  # as the warehouse makes them before its questions
+        con.execute(macro)
     con.register("em", em.to_arrow())
     con.register("cm", cm.to_arrow())
     con.execute("CREATE VIEW emissions AS SELECT * FROM em")

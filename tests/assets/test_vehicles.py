@@ -4,14 +4,10 @@ they were, and each campaign's vehicle is resolved by the documented rules."""
 
 from pathlib import Path
 
-import dagster as dg
 import polars as pl
 import pytest
-from upath import UPath
+from drive_cycle_group import materialize_drive_cycle
 
-from assets.definitions import load_asset_definitions
-from assets.io_manager import ParquetWarehouseIOManager
-from assets.resources import CyclebenchSettings
 from assets.storage.vehicles import (
     VEHICLE_KEYED,
     resolve_campaign_vehicles,
@@ -24,27 +20,6 @@ REPO = Path(__file__).resolve().parents[2]
 VAN = REPO / "pipelines" / "data" / "vehicles" / "van_class2_ajm.toml"
 # GTR 15 Annex 1 cycle distances (pipelines/data/README.md), independent of the pipeline
 CLASS_DISTANCE_KM = {"3b": 23.2663, "2": 22.6491}
-
-
-def _materialize(warehouse: Path, vehicle: Path | None) -> dg.ExecuteInProcessResult:
-    defs = load_asset_definitions()
-    assets_ = [
-        a for a in defs.assets or [] if set(a.group_names_by_key.values()) == {"drive_cycle"}
-    ]
-    keys = {k for a in assets_ for k in a.keys}
-    checks = [c for c in defs.asset_checks or [] if {k.asset_key for k in c.check_keys} <= keys]
-    return dg.materialize(
-        assets_ + checks,
-        instance=dg.DagsterInstance.ephemeral(),
-        resources={
-            "warehouse_io": ParquetWarehouseIOManager(base_path=UPath(warehouse)),
-            "settings": CyclebenchSettings(
-                warehouse=str(warehouse),
-                landing=str(warehouse / "l"),
-                vehicle_file=str(vehicle) if vehicle else "",
-            ),
-        },
-    )
 
 
 def test_upsert_replaces_one_vehicle_and_keeps_the_others() -> None:
@@ -83,13 +58,13 @@ def test_campaign_vehicle_resolution_rules() -> None:
 
 
 def test_two_vehicles_in_one_warehouse(tmp_path: Path) -> None:
-    first = _materialize(tmp_path, None)
+    first = materialize_drive_cycle(tmp_path, None)
     assert first.success
     golf = load_vehicle(None).name
     tables = {a: pl.read_parquet(tmp_path / a / "data.parquet") for a in VEHICLE_KEYED}
     assert all(t["vehicle"].unique().to_list() == [golf] for t in tables.values())
 
-    second = _materialize(tmp_path, VAN)
+    second = materialize_drive_cycle(tmp_path, VAN)
     assert second.success
     checks = {e.check_name: e.passed for e in second.get_asset_check_evaluations()}
     assert checks and all(checks.values()), checks
@@ -109,6 +84,6 @@ def test_two_vehicles_in_one_warehouse(tmp_path: Path) -> None:
         assert part["op"].to_list() == [f"p{k + 1}" for k in range(part.height)]
         assert part["share_pct"].sum() <= 100.0 + 1e-9
     # the van's own run again: its rows replaced, not doubled
-    assert _materialize(tmp_path, VAN).success
+    assert materialize_drive_cycle(tmp_path, VAN).success
     again = pl.read_parquet(tmp_path / "operating_points" / "data.parquet")
     assert again.equals(ops)

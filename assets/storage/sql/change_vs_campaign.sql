@@ -2,8 +2,8 @@
 WITH m AS (
     SELECT
         *,
-        try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) AS op_no,
-        try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) AS fuel_no
+        trailing_number(op) AS op_no,
+        trailing_number(fuel) AS fuel_no
     FROM metrics_by_op_and_fuel
 )
 SELECT

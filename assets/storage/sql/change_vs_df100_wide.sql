@@ -4,8 +4,8 @@ FROM (
     PIVOT (
         SELECT
             campaign, op, fuel, metric, value, change_abs, change_pct,
-            try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) AS op_no,
-            try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) AS fuel_no
+            trailing_number(op) AS op_no,
+            trailing_number(fuel) AS fuel_no
         FROM change_vs_df100
     )
     ON metric IN (

@@ -52,7 +52,7 @@ WHERE mode = 'fired'
 GROUP BY campaign, op, fuel
 ORDER BY
     campaign,
-    try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) NULLS LAST,
+    trailing_number(op) NULLS LAST,
     op,
-    try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(fuel) DESC NULLS LAST,
     fuel

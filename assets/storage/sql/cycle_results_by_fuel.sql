@@ -96,5 +96,5 @@ LEFT JOIN cycle_results AS r
     ON r.campaign = c.campaign AND r.fuel = 'DF100'
 ORDER BY
     c.campaign,
-    try_cast(regexp_extract(c.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(c.fuel) DESC NULLS LAST,
     c.fuel

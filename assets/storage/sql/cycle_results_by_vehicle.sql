@@ -42,5 +42,5 @@ LEFT JOIN fleet AS f ON f.fuel = c.fuel
 ORDER BY
     c.vehicle,
     c.campaign,
-    try_cast(regexp_extract(c.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(c.fuel) DESC NULLS LAST,
     c.fuel

@@ -28,5 +28,5 @@ LEFT JOIN cycle_weighted_emissions AS r
     ON r.campaign = w.campaign AND r.fuel = 'DF100'
 ORDER BY
     w.campaign,
-    try_cast(regexp_extract(w.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(w.fuel) DESC NULLS LAST,
     w.fuel

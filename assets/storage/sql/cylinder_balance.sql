@@ -22,6 +22,6 @@ FROM cylinder_metrics
 GROUP BY campaign, measurement
 ORDER BY
     campaign,
-    try_cast(regexp_extract(any_value(op), '(\d+)$', 1) AS INTEGER) NULLS LAST,
-    try_cast(regexp_extract(any_value(fuel), '(\d+)$', 1) AS INTEGER) DESC NULLS FIRST,
+    trailing_number(any_value(op)) NULLS LAST,
+    trailing_number(any_value(fuel)) DESC NULLS FIRST,
     measurement

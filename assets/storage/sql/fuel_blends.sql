@@ -75,7 +75,7 @@ SELECT
 FROM components
 ORDER BY
     campaign,
-    try_cast(regexp_extract(fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(fuel) DESC NULLS LAST,
     fuel,
     component <> 'diesel',
     component

@@ -10,9 +10,9 @@ LEFT JOIN emissions AS e
     ON e.campaign = c.campaign AND e.measurement = c.measurement
 ORDER BY
     c.campaign,
-    try_cast(regexp_extract(c.op, '(\d+)$', 1) AS INTEGER) NULLS LAST,
+    trailing_number(c.op) NULLS LAST,
     c.op,
     c.fuel IS NULL,
-    try_cast(regexp_extract(c.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(c.fuel) DESC NULLS LAST,
     c.fuel,
     c.measurement

@@ -131,9 +131,9 @@ LEFT JOIN unc AS u
     ON u.campaign = l.campaign AND u.op = l.op AND u.fuel = l.fuel AND u.metric = l.metric
 ORDER BY
     l.campaign,
-    try_cast(regexp_extract(l.op, '(\d+)$', 1) AS INTEGER) NULLS LAST,
+    trailing_number(l.op) NULLS LAST,
     l.op,
     l.source DESC,
     l.metric,
-    try_cast(regexp_extract(l.fuel, '(\d+)$', 1) AS INTEGER) DESC NULLS LAST,
+    trailing_number(l.fuel) DESC NULLS LAST,
     l.fuel

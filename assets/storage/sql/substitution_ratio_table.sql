@@ -22,7 +22,7 @@ WHERE fuel IS NOT NULL
 GROUP BY campaign, op, fuel
 ORDER BY
     campaign,
-    try_cast(regexp_extract(op, '(\d+)$', 1) AS INTEGER) NULLS LAST,
+    trailing_number(op) NULLS LAST,
     op,
     avg(sr_nominal_pct),
     fuel
