@@ -8,7 +8,7 @@
   issue number (its comments and docstrings are read as the docs are).
 - Every math span of docs/method.md has balanced braces, paired ``\\left``/``\\right`` and
   ``\\begin``/``\\end``, and no LaTeX command that lost its backslash.
-- README.md stays short (under 220 lines), links only to files of the repository, and names the
+- README.md stays short (at most 200 lines), links only to files of the repository, and names the
   assets, the SQL questions and the paths that exist; the docs' links resolve inside the
   repository; docs/operations.md lists every environment variable; CHANGELOG.md is newest first.
 """
@@ -290,7 +290,7 @@ def test_sound_math_passes_the_check() -> None:
 
 def test_the_readme_is_short() -> None:
     lines = README.read_text(encoding="utf-8").splitlines()
-    assert len(lines) < 220, f"README.md has {len(lines)} lines: move detail into docs/"
+    assert len(lines) <= 200, f"README.md has {len(lines)} lines: move detail into docs/"
 
 
 def test_the_readme_links_only_to_files_of_the_repository() -> None:
