@@ -4,7 +4,9 @@ measurement) and ``combustion_metrics_per_cycle`` (every valid cycle)."""
 
 import base64
 import dataclasses
+import threading
 import typing
+from collections.abc import Callable
 
 import dagster as dg
 import numpy as np
@@ -24,12 +26,14 @@ from assets.per_measurement import (
     with_identity,
 )
 from assets.resources import CyclebenchSettings
-from assets.storage.files import read_partition, write_partition
+from assets.storage.files import read_campaign_partitions, read_partition, write_partition
+from pipelines.bench.contract import Campaign
 from pipelines.bench.measurement_analysis import (
     ExhaustInputs,
     analyse_measurement,
     exhaust_inputs,
     mean_cycle_heat_release,
+    motored_wall_heat_calibration,
 )
 from pipelines.combustion.energy_balance import (
     EFFICIENCY_AGREEMENT_BAND_PCT_POINTS,
@@ -43,6 +47,7 @@ from pipelines.combustion.metrics import (
     check_motored_heat_release,
 )
 from pipelines.combustion.thermodynamics import compression_work_j
+from pipelines.combustion.wall_calibration import WallHeatCalibration
 from pipelines.report.figures_measurement import measurement_thumbnail_svg
 from pipelines.units import PA_PER_BAR
 
@@ -54,6 +59,7 @@ SETTINGS_FIELDS = frozenset(
         "gamma",
         "wall_heat",
         "wall_temperature_k",
+        "wall_heat_calibration",
         "filter_kind",
         "filter_cutoff_per_deg",
         "ivc_deg",
@@ -129,6 +135,62 @@ def exhaust_of(settings: CyclebenchSettings, key: str) -> ExhaustInputs:
         read_partition(settings.warehouse, "emissions", key),
         read_partition(settings.warehouse, "substitution_ratio", key),
     )
+
+
+def wall_heat_calibrations_memo(
+    settings: CyclebenchSettings, cfg: HeatReleaseConfig, log: Callable[[str], None]
+) -> Callable[[Campaign], tuple[WallHeatCalibration, ...]]:
+    """The wall heat calibrations of a campaign's motored recordings
+    (:func:`pipelines.bench.measurement_analysis.motored_wall_heat_calibration` on each one's
+    ``pressure_cycles``, the recordings named by ``motored_tdc``), read once per campaign for the
+    step that calls this (none when ``cfg.wall_heat_calibration`` is "none"); a recording whose
+    fit fails is left out and said in ``log``."""
+    memo: dict[str, tuple[WallHeatCalibration, ...]] = {}
+    lock = threading.Lock()
+
+    def lookup(campaign: Campaign) -> tuple[WallHeatCalibration, ...]:
+        if cfg.wall_heat_calibration == "none":
+            return ()
+        with lock:
+            found = memo.get(campaign.name)
+            if found is None:
+                found = _campaign_calibrations(settings, campaign, cfg, log)
+                memo[campaign.name] = found
+        return found
+
+    return lookup
+
+
+def _campaign_calibrations(
+    settings: CyclebenchSettings,
+    campaign: Campaign,
+    cfg: HeatReleaseConfig,
+    log: Callable[[str], None],
+) -> tuple[WallHeatCalibration, ...]:
+    rows = read_campaign_partitions(settings.warehouse, "motored_tdc", campaign.name)
+    if rows is None:
+        return ()
+    out: list[WallHeatCalibration] = []
+    for name in sorted(set(rows.filter(pl.col("mode") == "motored")["measurement"].to_list())):
+        key = f"{campaign.name}/{name}"
+        mean = read_partition(settings.warehouse, "pressure_cycles", key)
+        if mean is None:
+            continue  # set aside since: not a calibration
+        _, measurement = measurement_of(settings, key)
+        try:
+            out.append(
+                motored_wall_heat_calibration(
+                    mean["crank_deg"].to_numpy(),
+                    mean["pressure_bar"].to_numpy(),
+                    campaign,
+                    measurement,
+                    exhaust_of(settings, key),
+                    cfg,
+                )
+            )
+        except ValueError as exc:
+            log(f"{key}: no wall heat calibration ({exc})")
+    return tuple(out)
 
 
 @check(
@@ -281,6 +343,7 @@ def combustion_efficiency_agreement(run: CheckRun) -> dg.AssetCheckResult:
 def heat_release_curves(step: Step, config: HeatReleaseSettings) -> Work:
     settings = step.settings
     cfg = config.heat_release_config()
+    calibrations_of = wall_heat_calibrations_memo(settings, cfg, step.context.log.warning)
 
     def work(key: str) -> dict[str, float] | None:
         mean = read_partition(settings.warehouse, "pressure_cycles", key)
@@ -294,6 +357,7 @@ def heat_release_curves(step: Step, config: HeatReleaseSettings) -> Work:
             measurement,
             exhaust_of(settings, key),
             cfg,
+            calibrations_of(campaign),
         )
         write_partition(settings.warehouse, "heat_release", key, with_identity(frame, measurement))
         return {"peak": peak}
@@ -334,6 +398,7 @@ def heat_release_curves(step: Step, config: HeatReleaseSettings) -> Work:
 def combustion_metrics(step: Step, config: HeatReleaseSettings) -> Work:
     settings, context = step.settings, step.context
     cfg = config.heat_release_config()
+    calibrations_of = wall_heat_calibrations_memo(settings, cfg, context.log.warning)
 
     def work(key: str) -> dict[str, float] | None:
         traces = read_partition(settings.warehouse, "pressure_cycle_traces", key)
@@ -362,6 +427,7 @@ def combustion_metrics(step: Step, config: HeatReleaseSettings) -> Work:
             cfg,
             uncertainty_of(campaign),
             injection=injection,
+            calibrations=calibrations_of(campaign),
         )
         for line in result.warnings:
             context.log.warning(f"{key}: {line}")

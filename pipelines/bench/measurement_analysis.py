@@ -14,7 +14,7 @@ module)."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -71,6 +71,11 @@ from pipelines.combustion.trapped_mass import (
 from pipelines.combustion.uncertainty import (
     mean_cycle_uncertainty_columns,
     tdc_standard_uncertainty_deg,
+)
+from pipelines.combustion.wall_calibration import (
+    WallHeatCalibration,
+    motored_wall_heat_scale,
+    wall_heat_scale_at_speed,
 )
 from pipelines.exhaust.accuracy import UncertaintySpec
 from pipelines.exhaust.fuels import DIESEL, blend_properties
@@ -255,6 +260,58 @@ def _trapped_columns(trapped: TrappedCharge, charge: ChargeProperties) -> dict[s
     }
 
 
+WALL_HEAT_SOURCE_MOTORED = "motored"
+WALL_HEAT_SOURCE_CONFIGURED = "configured"
+"""Where a row's ``wall_heat_scale`` came from (``wall_heat_scale_source``): the campaign's
+motored recordings (:mod:`pipelines.combustion.wall_calibration`) or the configured
+``HeatReleaseConfig.wall_heat_scale`` (calibration off, or no usable motored recording)."""
+
+
+def motored_wall_heat_calibration(
+    crank: FloatArray,
+    mean_pressure_bar: FloatArray,
+    campaign: Campaign,
+    measurement: Measurement,
+    exhaust: ExhaustInputs,
+    cfg: HeatReleaseConfig,
+) -> WallHeatCalibration:
+    """The wall heat scale that closes a motored recording's averaged cycle
+    (:func:`pipelines.combustion.wall_calibration.motored_wall_heat_scale`) with the charge and
+    T_ivc its own analysis takes (:func:`analysis_charge`, :func:`analysis_trapped_charge`,
+    unchecked). ValueError when it cannot be fitted (the message names the speed)."""
+    if measurement.mode != "motored":
+        raise ValueError(f"{measurement.path}: the wall heat is calibrated on motored recordings")
+    p_pa = mean_pressure_bar * PA_PER_BAR
+    charge, _ = analysis_charge(campaign, measurement, exhaust)
+    trapped = analysis_trapped_charge(
+        campaign, measurement, exhaust, crank, p_pa, charge, cfg, check=False
+    )
+    return motored_wall_heat_scale(
+        crank,
+        p_pa,
+        campaign.geometry,
+        speed_rpm=measurement.speed_rpm,
+        intake_temperature_k=measurement.intake_air_temperature_c + ZERO_CELSIUS_K,
+        config=dataclasses.replace(cfg, ivc_temperature_k=trapped.t_ivc_k),
+        charge=charge,
+    )
+
+
+def calibrated_config(
+    cfg: HeatReleaseConfig, speed_rpm: float, calibrations: Sequence[WallHeatCalibration]
+) -> tuple[HeatReleaseConfig, str]:
+    """The analysis's settings with the motored recordings' wall heat scale at ``speed_rpm``
+    (:func:`pipelines.combustion.wall_calibration.wall_heat_scale_at_speed`) when
+    ``cfg.wall_heat_calibration`` is "motored" and there are ``calibrations``, and the scale's
+    source (:data:`WALL_HEAT_SOURCE_MOTORED` or :data:`WALL_HEAT_SOURCE_CONFIGURED`)."""
+    if cfg.wall_heat_calibration != "motored" or not calibrations:
+        return cfg, WALL_HEAT_SOURCE_CONFIGURED
+    scale = wall_heat_scale_at_speed(
+        [c.speed_rpm for c in calibrations], [c.scale for c in calibrations], speed_rpm
+    )
+    return dataclasses.replace(cfg, wall_heat_scale=scale), WALL_HEAT_SOURCE_MOTORED
+
+
 def mean_cycle_heat_release(
     crank: FloatArray,
     mean_pressure_bar: FloatArray,
@@ -262,13 +319,15 @@ def mean_cycle_heat_release(
     measurement: Measurement,
     exhaust: ExhaustInputs,
     cfg: HeatReleaseConfig,
+    calibrations: Sequence[WallHeatCalibration] = (),
 ) -> tuple[pl.DataFrame, float]:
     """The ``heat_release`` table of a measurement's averaged cycle, and its peak net heat
     release rate between IVC and EVO [J/deg]. The table: the apparent net heat
     release rate and cumulative (Eq. 17), the gross values and wall heat of the configured
     wall-heat model, gamma and the mean gas temperature, and the fuel burn's rate, cumulative
     and burned fraction (the charge's properties; T_ivc from the trapped charge, unchecked: the
-    refusal is ``combustion_metrics``')."""
+    refusal is ``combustion_metrics``'); the wall heat scaled by :func:`calibrated_config`)."""
+    cfg, _ = calibrated_config(cfg, measurement.speed_rpm, calibrations)
     p_pa = mean_pressure_bar * PA_PER_BAR
     charge, _ = analysis_charge(campaign, measurement, exhaust)
     trapped = analysis_trapped_charge(
@@ -322,12 +381,15 @@ def analyse_measurement(
     spec: UncertaintySpec,
     *,
     injection: FloatArray | None = None,
+    calibrations: Sequence[WallHeatCalibration] = (),
 ) -> MeasurementCombustion:
     """The ``combustion_metrics`` of one measurement from its valid cycles ``p_pa`` (cycles x
     ``crank``, Pa), its averaged cycle ``mean_pressure_bar`` and the exhaust stage's results:
 
     - the charge and trapped charge (:func:`analysis_charge`, :func:`analysis_trapped_charge`,
       refused with ``implausible-ivc-temperature``), T_ivc into the analysis's settings;
+    - the wall heat scale of the campaign's motored recordings ``calibrations`` at this speed
+      (:func:`calibrated_config`; the configured scale, and a warning, without them);
     - every cycle and the mean cycle (:func:`pipelines.combustion.metrics.analyse_cycles`);
       BMEP and FMEP (motored: NaN burn angles and FMEP);
     - the TDC, gain and pegging re-runs on the mean cycle (docs/method.md §11; without them,
@@ -339,6 +401,12 @@ def analyse_measurement(
     - injection, noise, cycle statistics and sensor diagnostics
       (:func:`pipelines.combustion.indicating.indicating_metrics`)."""
     warnings: list[str] = []
+    cfg, wall_source = calibrated_config(cfg, measurement.speed_rpm, calibrations)
+    if cfg.wall_heat_calibration == "motored" and wall_source == WALL_HEAT_SOURCE_CONFIGURED:
+        warnings.append(
+            "no motored recording to calibrate the wall heat on: the configured "
+            f"wall_heat_scale {cfg.wall_heat_scale:g} stands"
+        )
     intake_k = measurement.intake_air_temperature_c + ZERO_CELSIUS_K
     charge, lambda_source = analysis_charge(campaign, measurement, exhaust)
     trapped = analysis_trapped_charge(campaign, measurement, exhaust, crank, p_pa, charge, cfg)
@@ -385,6 +453,8 @@ def analyse_measurement(
     except (ValueError, ArithmeticError) as exc:  # no u columns, the metrics stand
         warnings.append(f"no combustion uncertainty ({exc})")
     row["fmep_bar"] = float(fmep_bar(row["imep_net_bar"], measurement.torque_nm, total_vd))
+    row["wall_heat_scale"] = cfg.wall_heat_scale
+    row["wall_heat_scale_source"] = wall_source
     row["lambda_analysis"] = charge.air_ratio
     row["lambda_analysis_source"] = lambda_source
     row.update(_trapped_columns(trapped, charge))

@@ -80,11 +80,16 @@ class HeatReleaseConfig:
       temperature between compression and expansion, so the constant matches the variable model
       where most of the heat is released).
     - ``wall_heat``: ``None`` (net heat release only, the paper's Eq. 17), ``"woschni"`` or
-      ``"hohenberg"`` for gross heat release. ``wall_temperature_k`` default 450 K (a typical mean
+      ``"hohenberg"`` for gross heat release; the fuel burn's model (``fuel_burn_wall_heat``). ``wall_temperature_k`` default 450 K (a typical mean
       of piston, head and liner of a water-cooled diesel, Heywood §12.6).
     - ``woschni_c1``/``woschni_c2``: Woschni's constants for the closed part of the cycle, 2.28 and
       3.24e-3 m/(s K) (Heywood Eq. 12.19). ``wall_heat_scale`` multiplies the coefficient (the
       usual calibration knob; 1.0 = the published correlation).
+    - ``wall_heat_calibration``: ``"motored"`` (default) lets the measurement's analysis replace
+      ``wall_heat_scale`` by the scale that closes the campaign's motored cycles at the same speed
+      (:mod:`pipelines.combustion.wall_calibration`; the configured scale stays where the
+      campaign has no usable motored recording); ``"none"`` keeps ``wall_heat_scale`` as
+      configured (the behaviour before the calibration).
     - ``motored_polytropic_n``: the exponent of the motored pressure p_mot = p_ivc (V_ivc/V)^n in
       Woschni's combustion term; 1.35 like the constant gamma.
     - ``filter_kind``: ``"butterworth"`` (default) or ``"none"``; ``filter_order`` 4,
@@ -128,6 +133,7 @@ class HeatReleaseConfig:
     woschni_c1: float = 2.28
     woschni_c2: float = 3.24e-3
     wall_heat_scale: float = 1.0
+    wall_heat_calibration: Literal["motored", "none"] = "motored"
     motored_polytropic_n: float = 1.35
     filter_kind: Literal["butterworth", "none"] = "butterworth"
     filter_order: int = 4
@@ -143,8 +149,13 @@ class HeatReleaseConfig:
 
     @property
     def fuel_burn_wall_heat(self) -> Literal["woschni", "hohenberg"]:
-        """The wall-heat model of the fuel burn: ``wall_heat``, or Woschni when that is None."""
-        return self.wall_heat or "woschni"
+        """The wall-heat model of the fuel burn: ``wall_heat``; when that is None, Hohenberg with
+        the motored calibration (Hohenberg's correlation was fitted on a direct-injection diesel,
+        SAE 790825; Woschni's, scaled by the motored fit, reads 9-25 % high on the synthetic
+        bench, docs/method.md §6), Woschni without it (the behaviour before the calibration)."""
+        if self.wall_heat is not None:
+            return self.wall_heat
+        return "hohenberg" if self.wall_heat_calibration == "motored" else "woschni"
 
     def __post_init__(self) -> None:
         if self.gamma_model not in ("constant", "brunt"):
@@ -154,6 +165,10 @@ class HeatReleaseConfig:
         if self.wall_heat not in (None, "woschni", "hohenberg"):
             raise ValueError(
                 f"wall_heat must be None, 'woschni' or 'hohenberg': {self.wall_heat!r}"
+            )
+        if self.wall_heat_calibration not in ("motored", "none"):
+            raise ValueError(
+                f"wall_heat_calibration must be 'motored' or 'none': {self.wall_heat_calibration!r}"
             )
         if self.filter_kind not in ("butterworth", "none"):
             raise ValueError(f"filter_kind must be 'butterworth' or 'none': {self.filter_kind!r}")

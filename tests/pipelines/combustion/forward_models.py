@@ -124,6 +124,9 @@ class Case:
     p_bdc_pa: float = 1.6e5
     t_bdc_k: float = 340.0
     wall_temperature_k: float = 450.0
+    wall_heat_factor: float = 1.0
+    """A multiple of the wall heat correlation (an engine whose walls lose more or less heat than
+    the published correlation says: what a motored calibration must find)."""
     start_deg: float = -6.0
     duration_deg: float = 55.0
     shape: float = 1.2
@@ -232,7 +235,7 @@ def simulate(geometry: CylinderGeometry, c: Case, *, fired: bool = True) -> Run:
             ) * max(p - pm, 0.0)
             hc = 3.26 * bore**-0.2 * (p / 1e3) ** 0.8 * t**-0.55 * w**0.8
         area = 0.5 * np.pi * bore**2 + 4.0 * v / bore
-        qw = hc * area * (t - c.wall_temperature_k) * s_per_deg
+        qw = c.wall_heat_factor * hc * area * (t - c.wall_temperature_k) * s_per_deg
         dq = q_total * dxf
         dtdphi = (dq - p * dv - qw - mass * du_dy * dy) / (mass * cv)
         return dtdphi, p
