@@ -22,6 +22,11 @@ against known burns.
    start, ``soc_truth_deg`` of truth.toml (the pilot's), and against the main's,
    ``soc_main_truth_deg``; IMEP, NOx and CO [g/kWh] against the truth's mean cycle and logs).
 
+3. ``--calibration``: the wall heat calibrated on the motored cycle
+   (pipelines/combustion/wall_calibration.py) on the two forward models with walls losing 1.0 x
+   and 1.5 x their correlation (at 450 and 400 K), each analysed with either correlation: the
+   fitted scale and wall temperature, and the fired heat's error without and with the scale.
+
 The loss angle the analysis estimates from the motored recordings, against each truth, is
 printed by benchmarks/accuracy_loss_angle.py.
 
@@ -31,6 +36,7 @@ Prints tables; not a test (the tests hold the goals on a smaller grid).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import subprocess
 import sys
 import tempfile
@@ -48,6 +54,7 @@ from pipelines.combustion.gas_properties import charge_properties  # noqa: E402
 from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3  # noqa: E402
 from pipelines.combustion.heat_release import HeatReleaseConfig  # noqa: E402
 from pipelines.combustion.metrics import cycle_metrics  # noqa: E402
+from pipelines.combustion.wall_calibration import motored_wall_heat_scale  # noqa: E402
 from tests.pipelines.combustion import forward_models as fm  # noqa: E402
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
@@ -100,6 +107,40 @@ def forward_model_grid() -> None:
                 print(f"{model:16s} {pilot:5.2f} {key:10s} {mx[0]:6.2f} {mx[1]:6.2f} {mx[2]:6.2f}"
                       f" {mx[3]:7.2f} {mx[4]:7.3f} {sc[:, 0].min():6.2f}..{sc[:, 0].max():5.2f} "
                       f"{main} {'n/a':>10s}")  # fmt: skip
+
+
+def calibration_grid() -> None:
+    print("motored wall-heat calibration: forward-model engine x analysis correlation")
+    for model in WALL:
+        for wall in ("hohenberg", "woschni"):
+            for factor, t_wall in ((1.0, 450.0), (1.5, 400.0)):
+                for lam, rpm in ((1.3, 1000.0), (3.0, 2500.0), (4.0, 1000.0)):
+                    c = fm.Case(model, lam, rpm, wall_heat_factor=factor, wall_temperature_k=t_wall)
+                    mot = fm.simulate(AJM, c, fired=False)
+                    run = fm.simulate(AJM, c)
+                    i = int(np.searchsorted(mot.crank_deg, -140.0))
+                    charge = charge_properties(lam, c.h_to_c, 0.0, c.residual_fraction)
+                    cfg = HeatReleaseConfig(
+                        wall_heat=wall, ivc_temperature_k=float(mot.temperature_k[i])
+                    )  # type: ignore[arg-type]
+                    cal = motored_wall_heat_scale(
+                        mot.crank_deg, mot.pressure_pa, AJM, speed_rpm=rpm,
+                        intake_temperature_k=300.0, config=cfg, charge=charge,
+                    )  # fmt: skip
+                    cfg = HeatReleaseConfig(
+                        wall_heat=wall, ivc_temperature_k=float(run.temperature_k[i])
+                    )  # type: ignore[arg-type]
+                    err = []
+                    for scale in (1.0, cal.scale):
+                        m = cycle_metrics(
+                            run.crank_deg, run.pressure_pa, AJM, speed_rpm=rpm,
+                            config=dataclasses.replace(cfg, wall_heat_scale=scale),
+                            motored_pressure_pa=run.motored_pressure_pa, charge=charge,
+                        )  # fmt: skip
+                        err.append(100.0 * (float(m["total_hr_j"]) / run.burned_heat_j - 1.0))
+                    print(f"{model:16s} x{factor:.1f} {t_wall:.0f} K | {wall:9s} lambda {lam:.1f}"
+                          f" {rpm:5.0f} rpm: scale {cal.scale:5.3f}, T_w {cal.wall_temperature_k:4.0f}"
+                          f" K; heat {err[0]:+6.2f} % -> {err[1]:+6.2f} %")  # fmt: skip
 
 
 def _truth_angles(crank: np.ndarray, hrr: np.ndarray) -> tuple[list[float], float]:
@@ -193,9 +234,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warehouse", type=Path, help="an existing demo warehouse")
     ap.add_argument("--landing", type=Path, help="its landing folder")
     ap.add_argument("--skip-models", action="store_true")
+    ap.add_argument("--calibration", action="store_true", help="the motored wall-heat calibration")
     args = ap.parse_args(argv)
     if not args.skip_models:
         forward_model_grid()
+    if args.calibration:
+        calibration_grid()
     if args.demo:
         demo(args.warehouse, args.landing)
     return 0

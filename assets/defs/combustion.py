@@ -286,8 +286,8 @@ def motored_heat_release_near_zero(run: CheckRun) -> dg.AssetCheckResult:
     "(combustion_efficiency_exhaust_pct, Heywood Eq. 4.69); the band is the wall-heat model's "
     "uncertainty (docs/method.md §6). A warning (severity WARN), never a failure: a gap says the "
     "pressure analysis's wall-heat model loses or gains heat the exhaust does not show (on the "
-    "independent synthetic bench its fuel burn reads 6-13 %-points low at idle and light load); "
-    "the results stand.",
+    "independent synthetic bench Woschni's walls at 450 K read 6-13 %-points low at idle and "
+    "light load; calibrated on the motored recordings, within 2.2); the results stand.",
     limit=f"|pressure - exhaust| <= {EFFICIENCY_AGREEMENT_BAND_PCT_POINTS:g} %-pt (fired)",
 )
 def combustion_efficiency_agreement(run: CheckRun) -> dg.AssetCheckResult:

@@ -17,6 +17,7 @@
 - ``cycle_statistics``: cycle-to-cycle variability, misfire and partial burn;
 - ``diagnostics``: polytropic sensor diagnostics;
 - ``loss_angle``: the thermodynamic loss angle of a motored trace (heat-release shaping);
+- ``wall_calibration``: the wall heat's scale fitted so a motored cycle's heat release closes;
 - ``indicating``: the indicating metrics of a measurement, gathered from the modules above;
 - ``uncertainty``: the metrics' uncertainty from the TDC, pegging and gain calibrations.
 """

@@ -80,8 +80,9 @@ class HeatReleaseConfig:
       temperature between compression and expansion, so the constant matches the variable model
       where most of the heat is released).
     - ``wall_heat``: ``None`` (net heat release only, the paper's Eq. 17), ``"woschni"`` or
-      ``"hohenberg"`` for gross heat release; the fuel burn's model (``fuel_burn_wall_heat``). ``wall_temperature_k`` default 450 K (a typical mean
-      of piston, head and liner of a water-cooled diesel, Heywood §12.6).
+      ``"hohenberg"`` for gross heat release; the fuel burn's model (``fuel_burn_wall_heat``).
+      ``wall_temperature_k`` default 450 K (a typical mean of piston, head and liner of a
+      water-cooled diesel, Heywood §12.6).
     - ``woschni_c1``/``woschni_c2``: Woschni's constants for the closed part of the cycle, 2.28 and
       3.24e-3 m/(s K) (Heywood Eq. 12.19). ``wall_heat_scale`` multiplies the coefficient (the
       usual calibration knob; 1.0 = the published correlation).
@@ -89,7 +90,8 @@ class HeatReleaseConfig:
       ``wall_heat_scale`` by the scale that closes the campaign's motored cycles at the same speed
       (:mod:`pipelines.combustion.wall_calibration`; the configured scale stays where the
       campaign has no usable motored recording); ``"none"`` keeps ``wall_heat_scale`` as
-      configured (the behaviour before the calibration).
+      configured (the behaviour before the calibration); with "motored" and no ``wall_heat`` the
+      fuel burn's correlation is Hohenberg's, else Woschni's (``fuel_burn_wall_heat``).
     - ``motored_polytropic_n``: the exponent of the motored pressure p_mot = p_ivc (V_ivc/V)^n in
       Woschni's combustion term; 1.35 like the constant gamma.
     - ``filter_kind``: ``"butterworth"`` (default) or ``"none"``; ``filter_order`` 4,

@@ -26,6 +26,7 @@ LAUNCHPAD = {
     "gamma": ("Float", 1.35),
     "wall_heat": ("StringSourceType", ""),
     "wall_temperature_k": ("Float", 450.0),
+    "wall_heat_calibration": ("StringSourceType", "motored"),
     "filter_kind": ("StringSourceType", "butterworth"),
     "filter_cutoff_per_deg": ("Float", 0.4),
     "ivc_deg": ("Float", -140.0),

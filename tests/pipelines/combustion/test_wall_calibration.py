@@ -126,3 +126,35 @@ def test_calibrated_config_and_its_switch() -> None:
     assert calibrated_config(HeatReleaseConfig(), 2000.0, [])[1] == WALL_HEAT_SOURCE_CONFIGURED
     with pytest.raises(ValueError, match="wall_heat_calibration"):
         HeatReleaseConfig(wall_heat_calibration="fired")  # type: ignore[arg-type]
+
+
+def test_yanmar_motored_trace_is_refused_not_fitted() -> None:
+    """The measured Yanmar L100V motored trace (../shared/data/external; its authors shift and
+    scale it to their fired data, so its pegging is not known): referenced to its own TDC
+    (estimate_loss_angle), its cumulative closes only at a wall temperature of 100-210 K, which
+    no motored engine has; the band refuses it with the reason, so a campaign's fired points keep
+    the configured scale rather than one fitted to a pressure error."""
+    from shared_data import SHARED_DATA
+
+    from pipelines.combustion.loss_angle import estimate_loss_angle
+
+    yanmar = CylinderGeometry.from_mm(86.0, 75.0, 118.0, 21.2)
+    data = np.loadtxt(SHARED_DATA / "external" / "depcik_yanmarL100V_motoring_raw.txt")
+    phi, p = data[:, 0], data[:, 1:].mean(axis=1) * 1e5
+    near = np.abs(phi + 2.6) <= 40.0
+    tdc = estimate_loss_angle(
+        phi[near], p[near], yanmar, speed_rpm=1800.0, trapped_mass_kg=5.815e-3 / 15.0
+    ).tdc_deg
+    grid = np.arange(-180.0, 180.01, 0.2)
+    pressure = np.interp(grid, phi - tdc, p)
+    for wall in ("hohenberg", "woschni"):
+        with pytest.raises(ValueError, match="wall temperature of"):
+            motored_wall_heat_scale(
+                grid,
+                pressure,
+                yanmar,
+                speed_rpm=1800.0,
+                intake_temperature_k=320.0,
+                config=HeatReleaseConfig(wall_heat=wall, ivc_temperature_k=320.0),  # type: ignore[arg-type]
+                charge=charge_properties(20.0, 1.8, 0.0, 0.0),
+            )
