@@ -84,8 +84,10 @@ def direct_compute(landing: Path) -> dict[str, float]:
         analyse_measurement,
         analysis_charge,
         analysis_trapped_charge,
+        calibrated_config,
         exhaust_inputs,
         mean_cycle_heat_release,
+        motored_wall_heat_calibration,
     )
     from pipelines.bench.readers import (
         read_emissions_log,
@@ -160,7 +162,9 @@ def direct_compute(landing: Path) -> dict[str, float]:
         for c, m, cap in captures.values()
         if m.mode == "motored"
     ]
-    for c, m, cap in captures.values():
+    calibrations: dict[str, list] = {}  # the motored wall-heat calibration, as the assets
+    # motored recordings first: the fired ones take their wall-heat scale
+    for c, m, cap in sorted(captures.values(), key=lambda x: x[1].mode != "motored"):
         tdc = campaign_tdc_reference(c, "time", estimates)
         pc = pressure_cycles_from_capture(cap, m, c, index_to_tdc_deg=tdc.deg, config=ca_cfg)
         em_row = sr_row = None
@@ -186,7 +190,15 @@ def direct_compute(landing: Path) -> dict[str, float]:
             )
             em_row, sr_row = {**em_row, **em_u}, {**sr_row, **sr_u}
         exhaust = exhaust_inputs(em_row, sr_row)
-        mean_cycle_heat_release(pc.crank_deg, pc.mean_bar, c, m, exhaust, hr_cfg)
+        cals = calibrations.setdefault(c.name, [])
+        if m.mode == "motored":
+            try:
+                cals.append(
+                    motored_wall_heat_calibration(pc.crank_deg, pc.mean_bar, c, m, exhaust, hr_cfg)
+                )
+            except ValueError:
+                pass  # left out, as the assets leave it out
+        mean_cycle_heat_release(pc.crank_deg, pc.mean_bar, c, m, exhaust, hr_cfg, cals)
         valid = pc.cycles_bar[pc.valid]
         injection = pc.injection_cycles[pc.valid] if pc.injection_cycles is not None else None
         analyse_measurement(
@@ -199,6 +211,7 @@ def direct_compute(landing: Path) -> dict[str, float]:
             hr_cfg,
             uncertainty_spec(c.raw, c.path / "campaign.toml"),
             injection=injection,
+            calibrations=cals,
         )
         cylinders = cylinder_pressure_cycles(cap, m, c, index_to_tdc_deg=tdc.deg, config=ca_cfg)
         charge, _ = analysis_charge(c, m, exhaust)
@@ -208,7 +221,8 @@ def direct_compute(landing: Path) -> dict[str, float]:
             ).t_ivc_k
             for k, cyc in cylinders.items()
         }
-        cylinder_metric_rows(cylinders, m, c, config=hr_cfg, charge=charge, ivc_temperature_k=t_ivc)
+        hr_m, _ = calibrated_config(hr_cfg, m.speed_rpm, cals)
+        cylinder_metric_rows(cylinders, m, c, config=hr_m, charge=charge, ivc_temperature_k=t_ivc)
     t["bench_compute_s"] = time.perf_counter() - s
     t["samples"] = samples
     t["measurements"] = len(captures)

@@ -10,7 +10,7 @@ import dagster as dg
 import polars as pl
 
 from assets.defs.bench import CAPTURES, CaptureConfig, campaign_tdc_memo
-from assets.defs.combustion import HeatReleaseSettings, exhaust_of
+from assets.defs.combustion import HeatReleaseSettings, exhaust_of, wall_heat_calibrations_memo
 from assets.per_measurement import (
     Step,
     Work,
@@ -21,7 +21,11 @@ from assets.per_measurement import (
 from assets.storage.files import read_partition, write_partition
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
-from pipelines.bench.measurement_analysis import analysis_charge, analysis_trapped_charge
+from pipelines.bench.measurement_analysis import (
+    analysis_charge,
+    analysis_trapped_charge,
+    calibrated_config,
+)
 from pipelines.bench.readers import TimeDomainCapture
 from pipelines.units import PA_PER_BAR
 
@@ -48,6 +52,8 @@ def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
     settings = step.settings
     cfg = config.crank_angle(settings)
     tdc_of = campaign_tdc_memo(settings)
+    hr_default = HeatReleaseSettings().heat_release_config()
+    calibrations_of = wall_heat_calibrations_memo(settings, hr_default, step.context.log.warning)
 
     def work(key: str) -> dict[str, float] | None:
         if read_partition(settings.warehouse, "pressure_cycles", key) is None:
@@ -73,7 +79,8 @@ def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
         # cylinder row is analysed with it
         exhaust = exhaust_of(settings, key)
         charge, _ = analysis_charge(campaign, measurement, exhaust)
-        hr = HeatReleaseSettings().heat_release_config()
+        # the wall heat scaled as combustion_metrics scales it (the campaign's motored recordings)
+        hr, _ = calibrated_config(hr_default, measurement.speed_rpm, calibrations_of(campaign))
         t_ivc = {
             k: analysis_trapped_charge(
                 campaign, measurement, exhaust, cyc.crank_deg,
