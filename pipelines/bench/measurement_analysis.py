@@ -455,6 +455,7 @@ def analyse_measurement(
     row["fmep_bar"] = float(fmep_bar(row["imep_net_bar"], measurement.torque_nm, total_vd))
     row["wall_heat_scale"] = cfg.wall_heat_scale
     row["wall_heat_scale_source"] = wall_source
+    row.update(_own_wall_heat_fit(crank, mean_pressure_bar, campaign, measurement, exhaust, cfg))
     row["lambda_analysis"] = charge.air_ratio
     row["lambda_analysis_source"] = lambda_source
     row.update(_trapped_columns(trapped, charge))
@@ -522,6 +523,32 @@ def analyse_measurement(
     row.update(extra.summary)
     per_cycle = per_cycle.with_columns(pl.Series(k, v) for k, v in extra.per_cycle.items())
     return MeasurementCombustion(row=row, per_cycle=per_cycle, warnings=warnings)
+
+
+def _own_wall_heat_fit(
+    crank: FloatArray,
+    mean_pressure_bar: FloatArray,
+    campaign: Campaign,
+    measurement: Measurement,
+    exhaust: ExhaustInputs,
+    cfg: HeatReleaseConfig,
+) -> dict[str, float]:
+    """A motored row's own wall heat fit (:func:`motored_wall_heat_calibration`):
+    ``motored_wall_heat_scale`` and ``motored_wall_temperature_k``; NaN on fired rows, with the
+    calibration off and where the fit is refused."""
+    out = {"motored_wall_heat_scale": float("nan"), "motored_wall_temperature_k": float("nan")}
+    if measurement.mode != "motored" or cfg.wall_heat_calibration == "none":
+        return out
+    try:
+        cal = motored_wall_heat_calibration(
+            crank, mean_pressure_bar, campaign, measurement, exhaust, cfg
+        )
+    except ValueError:
+        return out
+    return {
+        "motored_wall_heat_scale": cal.scale,
+        "motored_wall_temperature_k": cal.wall_temperature_k,
+    }
 
 
 ENERGY_COLUMNS: tuple[str, ...] = (

@@ -172,6 +172,31 @@ def test_fuel_burn_columns_and_motored_rows(run: dict) -> None:
     assert hr["fb"][0] > hr["net"][0] > 0.0
 
 
+def test_wall_heat_calibrated_on_the_motored_recordings(run: dict) -> None:
+    """Every row takes the wall heat scale of the campaign's motored recordings (their own fits
+    on the motored rows, in the bands), and with it the fuel burn's combustion efficiency agrees
+    with the exhaust's within the check's 4 %-points (an independent measurement: CO, HC and H2
+    of the analyzer against the scales' fuel; with Woschni at 450 K light load read 5-13
+    %-points low)."""
+    rows = query(
+        run["wh"],
+        "SELECT mode, speed_rpm, wall_heat_scale, wall_heat_scale_source, "
+        "motored_wall_heat_scale, motored_wall_temperature_k, "
+        "apparent_combustion_efficiency_pct, combustion_efficiency_exhaust_pct "
+        "FROM combustion_metrics",
+    )
+    assert (rows["wall_heat_scale_source"] == "motored").all()
+    motored = rows.filter(pl.col("mode") == "motored")
+    fired = rows.filter(pl.col("mode") == "fired")
+    fits = motored["motored_wall_heat_scale"]
+    assert fits.is_between(0.25, 4.0).all()
+    assert motored["motored_wall_temperature_k"].is_between(300.0, 600.0).all()
+    assert fired["motored_wall_heat_scale"].is_nan().all()
+    assert fired["wall_heat_scale"].is_between(fits.min() - 1e-9, fits.max() + 1e-9).all()
+    gap = fired["apparent_combustion_efficiency_pct"] - fired["combustion_efficiency_exhaust_pct"]
+    assert gap.abs().max() < 4.0
+
+
 def test_paper_trends_nox_down_co_up_with_lpg(run: dict) -> None:
     t = query(run["wh"], "SELECT op, fuel, nox_ppm, co_ppm FROM emissions ORDER BY op, fuel")
     for op in ("p1", "p7"):
