@@ -32,8 +32,8 @@ import polars as pl
 
 from assets.dagster_internals import emit_check_evaluations, target_materializations
 from assets.storage.landing import load_measurement
+from pipelines.core.errors import BenchDataError
 from pipelines.core.quantities import format_number, quantity
-from pipelines.errors import BenchDataError
 
 MeasurementResult = tuple[str, bool, Mapping[str, Any]]
 """(``"<campaign>/<measurement>"``, passed, that measurement's numbers for the check)."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-from pipelines.errors import ConfigError
+from pipelines.core.errors import ConfigError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 

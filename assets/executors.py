@@ -26,7 +26,7 @@ from typing import Any
 import dagster as dg
 
 from assets import environment
-from pipelines.errors import ConfigError
+from pipelines.core.errors import ConfigError
 
 EXECUTORS = environment.EXECUTORS
 

@@ -48,9 +48,9 @@ from assets.storage.landing import (
 from assets.storage.processed import step_done
 from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.rules import fail
+from pipelines.core.accuracy import UncertaintySpec, uncertainty_spec
+from pipelines.core.errors import BenchDataError
 from pipelines.core.quantities import format_number, quantity
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.accuracy import UncertaintySpec, uncertainty_spec
 
 GROUP = "bench"
 SINGLE_RUN = dg.BackfillPolicy.single_run()

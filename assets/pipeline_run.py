@@ -259,7 +259,7 @@ def print_summary(result: PipelineResult) -> None:
             " round(engine_torque_nm, 1) AS torque_nm,"
             " round(share_pct, 2) AS share_pct, round(sampling_frequency_khz) AS fs_khz"
             " FROM operating_points"
-            # p1, p2, ..., p10 (not p1, p10, p2): the natural order of pipelines/ordering.py
+            # p1, p2, ..., p10 (not p1, p10, p2): the natural order of pipelines/core/ordering.py
             f" ORDER BY {'vehicle, ' if several else ''}"
             "try_cast(regexp_extract(op, '(\\d+)$', 1) AS INTEGER) NULLS LAST, op"
         ).pl()

@@ -44,10 +44,10 @@ import polars as pl
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipelines.combustion.gas_properties import charge_properties  # noqa: E402
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3  # noqa: E402
 from pipelines.combustion.heat_release import HeatReleaseConfig  # noqa: E402
 from pipelines.combustion.metrics import cycle_metrics  # noqa: E402
+from pipelines.core.gas_properties import charge_properties  # noqa: E402
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3  # noqa: E402
 from tests.pipelines.combustion import forward_models as fm  # noqa: E402
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)

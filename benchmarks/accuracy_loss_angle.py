@@ -1,5 +1,5 @@
 """Accuracy of the thermodynamic loss angle estimated from a motored recording
-(pipelines.combustion.loss_angle, docs/method.md §5.2) against known truths.
+(pipelines.bench.loss_angle, docs/method.md §5.2) against known truths.
 
     .venv/bin/python benchmarks/accuracy_loss_angle.py            # the two forward models
     .venv/bin/python benchmarks/accuracy_loss_angle.py --bench    # + the synthetic bench
@@ -27,8 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipelines.combustion.geometry import CylinderGeometry  # noqa: E402
-from pipelines.combustion.loss_angle import _peak_deg, estimate_loss_angle  # noqa: E402
+from pipelines.bench.loss_angle import _peak_deg, estimate_loss_angle  # noqa: E402
+from pipelines.core.geometry import CylinderGeometry  # noqa: E402
 from tests.pipelines.combustion import forward_models as fm  # noqa: E402
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)

@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 from assets.storage.views import connect_read_only  # noqa: E402
 from pipelines.bench.contract import read_campaign  # noqa: E402
-from pipelines.combustion.geometry import cylinder_volume_m3  # noqa: E402
+from pipelines.core.geometry import cylinder_volume_m3  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -70,7 +70,7 @@ def direct_compute(landing: Path) -> dict[str, float]:
     points); the bench half what every ``bench_job`` asset calls for each measurement: reading
     the capture, the motored TDC and the campaign's reference, the cycles, the exhaust rows and
     their uncertainty budgets, the averaged cycle's heat release and fuel burn and the
-    measurement's combustion analysis (:mod:`pipelines.bench.measurement_analysis`, the function
+    measurement's combustion analysis (:mod:`pipelines.measurement.analysis`, the function
     the assets call), and every cylinder's metrics. Not on this side: the cross-fuel job (SQL
     views over the warehouse, the report), which the warm demo runs in about 1 s."""
     import numpy as np
@@ -79,14 +79,6 @@ def direct_compute(landing: Path) -> dict[str, float]:
     from pipelines.bench.config import CrankAngleConfig
     from pipelines.bench.contract import discover_measurements, read_campaign, read_measurement
     from pipelines.bench.crank_angle import pressure_cycles_from_capture
-    from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
-    from pipelines.bench.measurement_analysis import (
-        analyse_measurement,
-        analysis_charge,
-        analysis_trapped_charge,
-        exhaust_inputs,
-        mean_cycle_heat_release,
-    )
     from pipelines.bench.readers import (
         read_emissions_log,
         read_fuel_scales_log,
@@ -94,8 +86,10 @@ def direct_compute(landing: Path) -> dict[str, float]:
     )
     from pipelines.bench.tdc import campaign_tdc_reference, tdc_from_motored_capture
     from pipelines.combustion.heat_release import HeatReleaseConfig
+    from pipelines.core.accuracy import uncertainty_spec
+    from pipelines.core.engine_map import load_engine_map
+    from pipelines.core.units import PA_PER_BAR
     from pipelines.cycle.clustering import select_operating_points, trace_grid_cells
-    from pipelines.cycle.engine_map import load_engine_map
     from pipelines.cycle.engine_trace import vehicle_engine_trace
     from pipelines.cycle.op_selection import (
         map_engine_of,
@@ -104,10 +98,16 @@ def direct_compute(landing: Path) -> dict[str, float]:
         whole_cycle_shares_pct,
     )
     from pipelines.cycle.vehicle import load_vehicle
-    from pipelines.exhaust.accuracy import uncertainty_spec
     from pipelines.exhaust.emissions import fired_measurement_rows
     from pipelines.exhaust.uncertainty import measurement_uncertainty_rows
-    from pipelines.units import PA_PER_BAR
+    from pipelines.measurement.analysis import (
+        analyse_measurement,
+        analysis_charge,
+        analysis_trapped_charge,
+        exhaust_inputs,
+        mean_cycle_heat_release,
+    )
+    from pipelines.measurement.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 
     t: dict[str, float] = {}
     s = time.perf_counter()

@@ -42,9 +42,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipelines.combustion.geometry import CylinderGeometry  # noqa: E402
 from pipelines.combustion.heat_release import HeatReleaseConfig  # noqa: E402
 from pipelines.combustion.metrics import cycle_metrics, cycle_metrics_reference  # noqa: E402
+from pipelines.core.geometry import CylinderGeometry  # noqa: E402
 from pipelines.synthetic import engine_model as cm  # noqa: E402
 
 BURN_ITERATIONS = int(os.environ.get("BURN_ITERATIONS", HeatReleaseConfig().burn_iterations))

@@ -28,7 +28,7 @@ import polars as pl  # noqa: E402
 from pipelines.bench import mdf4  # noqa: E402
 from pipelines.bench.contract import read_campaign, read_measurement  # noqa: E402
 from pipelines.bench.readers import read_fuel_scales_log, read_pressure_capture  # noqa: E402
-from pipelines.errors import BenchDataError  # noqa: E402
+from pipelines.core.errors import BenchDataError  # noqa: E402
 
 CSS = ROOT.parent / "shared" / "data" / "external" / "css_canedge_mdf4"
 

@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipelines.cycle.engine_map import load_engine_map, mass_rate_g_per_s
+from pipelines.core.engine_map import load_engine_map, mass_rate_g_per_s
 from pipelines.cycle.engine_trace import back_calculate_engine_trace
 from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.op_selection import counted_trace, op_selection_error, weighted_k_medoids

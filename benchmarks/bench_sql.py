@@ -31,7 +31,7 @@ QUESTION = (
     "FROM cycle_weighted_by_fuel ORDER BY nox_g_per_kwh DESC"
 )
 HEAVY = ("polars", "pyarrow", "dagster", "matplotlib", "pandas", "upath", "numpy", "numba")
-"""(The table's headers and decimals come from pipelines.core.quantities and pipelines.ordering,
+"""(The table's headers and decimals come from pipelines.core.quantities and pipelines.core.ordering,
 standard library only: the only pipelines modules the query path imports.)"""
 
 

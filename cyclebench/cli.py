@@ -80,7 +80,7 @@ class GasName:
     """A gas of the fuel registry (``pipelines/data/fuels.toml``), by name or alias."""
 
     def parse(self, text: str) -> str:
-        from pipelines.exhaust.fuels import default_registry, fuel_properties
+        from pipelines.core.fuels import default_registry, fuel_properties
 
         try:
             kind = fuel_properties(text).kind
@@ -91,7 +91,7 @@ class GasName:
         return default_registry().fuel_key(text)
 
     def __str__(self) -> str:
-        from pipelines.exhaust.fuels import default_registry
+        from pipelines.core.fuels import default_registry
 
         reg = default_registry()
         gases = sorted(k for k, v in reg.fuels.items() if v.get("kind") == "gas")
@@ -177,8 +177,8 @@ def _landing(args: argparse.Namespace, demo: bool) -> tuple[Path | None, bool]:
 
 def check_vehicle() -> None:
     """Read the vehicle TOML before anything runs: an error in it is one line naming the file."""
+    from pipelines.core.errors import ConfigError
     from pipelines.cycle.vehicle import load_vehicle
-    from pipelines.errors import ConfigError
 
     path = os.environ.get("CYCLEBENCH_VEHICLE") or None
     try:

@@ -46,8 +46,8 @@ def case_numbers(text: str) -> list[int]:
 
 
 def cmd_gearshift(args: argparse.Namespace) -> int:
+    from pipelines.core.errors import BenchDataError
     from pipelines.cycle.gearshift.suite import load_suite, results_frame, run_case, summary_frame
-    from pipelines.errors import BenchDataError
 
     cases: list[int] | None = args.cases
     out = Path(args.out)

@@ -24,6 +24,7 @@ from cyclebench.cli import option
 def cmd_plan(args: argparse.Namespace) -> int:
     import polars as pl
 
+    from pipelines.core.errors import ConfigError
     from pipelines.cycle.bench_plan import (
         plan_as_template,
         plan_test_points,
@@ -32,7 +33,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from pipelines.cycle.clustering import bench_grid_operating_points
     from pipelines.cycle.engine_trace import vehicle_engine_trace
     from pipelines.cycle.vehicle import load_vehicle
-    from pipelines.errors import ConfigError
     from pipelines.synthetic.campaign import TEMPLATE_PATH
 
     out = Path(args.out) if args.out else None

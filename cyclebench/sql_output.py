@@ -176,7 +176,7 @@ def natural_column_order(columns: Sequence[str]) -> list[int]:
     """The positions of ``columns`` with those named after a fuel (``DF70``, ``DF70_value``: a
     PIVOT ON fuel) in the natural fuel order DF100, DF90, ... and those named after an OP in
     p1, p2, ..., p10, each set in the places it held; any other column stays where it is."""
-    from pipelines.ordering import fuel_key, natural_key
+    from pipelines.core.ordering import fuel_key, natural_key
 
     order = list(range(len(columns)))
     for pattern, key in ((_FUEL_COLUMN, fuel_key), (_OP_COLUMN, natural_key)):

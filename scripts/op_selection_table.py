@@ -16,7 +16,7 @@ from pathlib import Path
 
 import polars as pl
 
-from pipelines.cycle.engine_map import EngineMap, ReferenceEngine, load_engine_map
+from pipelines.core.engine_map import EngineMap, ReferenceEngine, load_engine_map
 from pipelines.cycle.engine_trace import back_calculate_engine_trace
 from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.gearshift.suite import load_suite

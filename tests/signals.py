@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 POLYTROPIC_N = 1.35

@@ -1,6 +1,6 @@
 """The layout's guard-rails: the import contracts of ``.importlinter`` hold (pipelines/
-pure science, assets/storage/ without Dagster, pipelines.synthetic only for the CLI, the demo and
-the tests, no import cycles), each known break they ignore says which edge it is, the type check's
+pure science, its stages layered in pipeline order on core, assets/storage/ without Dagster,
+pipelines.synthetic only for the CLI, the demo and the tests, no import cycles), each known break they ignore says which edge it is, the type check's
 baseline (scripts/typecheck.py, run by make lint, not here) only shrinks, every package
 ``__init__`` is a docstring that names its modules, every name is imported from the module that
 defines it, and no module is over 700 code lines."""
@@ -17,6 +17,8 @@ import sys
 import tokenize
 from collections import Counter
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("pipelines", "assets", "cyclebench")
@@ -35,6 +37,59 @@ def test_import_contracts_are_kept() -> None:
     )
     assert done.returncode == 0, done.stdout[-8000:] + done.stderr[-4000:]
     assert "0 broken" in done.stdout
+
+
+STAGE_LAYERS = [
+    "synthetic | report",
+    "measurement",
+    "exhaust",
+    "combustion",
+    "bench",
+    "cycle",
+    "core",
+]
+"""The stages of pipelines/, top to bottom (``|``: independent, neither imports the other)."""
+
+
+def test_the_stages_are_layered_in_pipeline_order_over_core() -> None:
+    """The ``pipelines-layers`` contract: every package of pipelines/ in a layer (exhaustive),
+    in pipeline order on core, with no exemption."""
+    config = configparser.ConfigParser()
+    config.read(REPO / ".importlinter")
+    contract = config["importlinter:contract:pipelines-layers"]
+    assert contract["type"] == "layers"
+    assert contract["containers"].split() == ["pipelines"]
+    assert contract.getboolean("exhaustive")
+    assert "ignore_imports" not in contract
+    assert [line.strip() for line in contract["layers"].strip().splitlines()] == STAGE_LAYERS
+    packages = {p.parent.name for p in (REPO / "pipelines").glob("*/__init__.py")}
+    modules = {p.stem for p in (REPO / "pipelines").glob("*.py")} - {"__init__"}
+    assert modules == set(), f"modules at the root of pipelines/, in no stage: {sorted(modules)}"
+    assert packages == {name for layer in STAGE_LAYERS for name in layer.split(" | ")}
+
+
+def test_the_stage_layers_catch_an_upward_import_inside_a_function(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same layers over a toy tree: core importing exhaust inside a function, and the
+    synthetic bench importing the report, are both found (grimp, as lint-imports counts them)."""
+    import grimp
+
+    root = tmp_path / "toy"
+    for name in ("", *(n for layer in STAGE_LAYERS for n in layer.split(" | "))):
+        (root / name).mkdir(parents=True, exist_ok=True)
+        (root / name / "__init__.py").write_text("")
+    (root / "core" / "m.py").write_text("def f():\n    from toy.exhaust import m\n    return m\n")
+    (root / "exhaust" / "m.py").write_text("from toy.core import m as core_m\n")
+    (root / "synthetic" / "m.py").write_text("from toy.report import m\n")
+    (root / "report" / "m.py").write_text("from toy.measurement import m\n")
+    (root / "measurement" / "m.py").write_text("from toy.exhaust import m\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    graph = grimp.build_graph("toy", cache_dir=None)
+    layers = [grimp.Layer(*layer.split(" | ")) for layer in STAGE_LAYERS]
+    found = graph.find_illegal_dependencies_for_layers(layers=layers, containers={"toy"})
+    edges = {(d.importer, d.imported) for d in found}
+    assert edges == {("toy.core", "toy.exhaust"), ("toy.synthetic", "toy.report")}
 
 
 def test_every_ignored_import_names_its_edge_in_a_comment() -> None:
@@ -173,7 +228,7 @@ def test_every_name_is_imported_from_the_module_that_defines_it() -> None:
 def test_the_face_and_import_rules_catch_a_break(tmp_path: Path) -> None:
     package = tmp_path / "pipelines" / "stage"
     package.mkdir(parents=True)
-    (package / "model.py").write_text("from pipelines.units import PA_PER_BAR\nX = 1\n")
+    (package / "model.py").write_text("from pipelines.core.units import PA_PER_BAR\nX = 1\n")
     face = '"""The stage.\n\n- ``model``: X.\n"""\n'
     assert _face_problems(package / "__init__.py", face) == []
     assert _face_problems(package / "__init__.py", '"""The stage."""\n') == [

@@ -67,7 +67,7 @@ from pipelines.bench.tdc import (
     campaign_tdc_reference,
     tdc_from_motored_capture,
 )
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 class CaptureConfig(dg.Config):

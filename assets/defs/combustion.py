@@ -25,26 +25,26 @@ from assets.per_measurement import (
 )
 from assets.resources import CyclebenchSettings
 from assets.storage.files import read_partition, write_partition
-from pipelines.bench.measurement_analysis import (
-    ExhaustInputs,
-    analyse_measurement,
-    exhaust_inputs,
-    mean_cycle_heat_release,
-)
-from pipelines.combustion.energy_balance import (
-    EFFICIENCY_AGREEMENT_BAND_PCT_POINTS,
-    check_combustion_efficiency_agreement,
-)
-from pipelines.combustion.geometry import cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import (
     check_burn_order,
     check_fmep_plausible,
     check_motored_heat_release,
 )
-from pipelines.combustion.thermodynamics import compression_work_j
+from pipelines.core.geometry import cylinder_volume_m3
+from pipelines.core.thermodynamics import compression_work_j
+from pipelines.core.units import PA_PER_BAR
+from pipelines.measurement.analysis import (
+    ExhaustInputs,
+    analyse_measurement,
+    exhaust_inputs,
+    mean_cycle_heat_release,
+)
+from pipelines.measurement.energy_balance import (
+    EFFICIENCY_AGREEMENT_BAND_PCT_POINTS,
+    check_combustion_efficiency_agreement,
+)
 from pipelines.report.figures_measurement import measurement_thumbnail_svg
-from pipelines.units import PA_PER_BAR
 
 _D = typing.TypeVar("_D")
 
@@ -124,7 +124,7 @@ class HeatReleaseSettings(_config_from_dataclass(HeatReleaseConfig, SETTINGS_FIE
 
 def exhaust_of(settings: CyclebenchSettings, key: str) -> ExhaustInputs:
     """What the combustion analysis takes from the measurement's ``emissions`` and
-    ``substitution_ratio`` partitions (:class:`pipelines.bench.measurement_analysis.ExhaustInputs`)."""
+    ``substitution_ratio`` partitions (:class:`pipelines.measurement.analysis.ExhaustInputs`)."""
     return exhaust_inputs(
         read_partition(settings.warehouse, "emissions", key),
         read_partition(settings.warehouse, "substitution_ratio", key),

@@ -29,6 +29,9 @@ from assets.storage.vehicles import (
     campaigns_by_vehicle,
     rows_of_vehicle,
 )
+from pipelines.core.fuels import fuel_properties as registry_fuel
+from pipelines.core.fuels import fuel_properties_table
+from pipelines.core.ordering import op_order
 from pipelines.cycle.clustering import counted_mask
 from pipelines.cycle.coverage import (
     operating_point_coverage,
@@ -39,11 +42,8 @@ from pipelines.cycle.coverage import (
 from pipelines.exhaust.cycle_results import CELL_MODES, OVERRUN_MODES, cycle_results_by_fuel
 from pipelines.exhaust.cycle_weighting import WEIGHTINGS
 from pipelines.exhaust.cycle_weighting import cycle_weighted_emissions as weight_by_cycle_share
-from pipelines.exhaust.fuels import fuel_properties as registry_fuel
-from pipelines.exhaust.fuels import fuel_properties_table
 from pipelines.exhaust.significance import HEADLINE_METRICS, insignificant_changes
 from pipelines.exhaust.uncertainty import cycle_weighted_uncertainty
-from pipelines.ordering import op_order
 from pipelines.report.comparison import campaign_comparison_blocks
 from pipelines.report.content import campaign_report_blocks, figure_formats_of
 from pipelines.report.document import Heading

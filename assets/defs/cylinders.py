@@ -1,5 +1,5 @@
 """Every cylinder: ``cylinder_metrics``, one row per measurement x indicated cylinder (IMEP, pmax,
-CA50, COV of IMEP), from :mod:`pipelines.bench.cylinders`. The indicated cylinder's ``pressure``
+CA50, COV of IMEP), from :mod:`pipelines.measurement.cylinders`. The indicated cylinder's ``pressure``
 and, when ``campaign.toml`` gives ``[engine] firing_order``, each ``pressure_<k>`` channel of the
 time-domain capture (as ``raw_captures`` read it in the same run, else read again from the landing
 folder: ``raw_captures`` keeps the indicated cylinder only); a measurement without extra channels,
@@ -20,10 +20,10 @@ from assets.per_measurement import (
 )
 from assets.storage.files import read_partition, write_partition
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
-from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
-from pipelines.bench.measurement_analysis import analysis_charge, analysis_trapped_charge
 from pipelines.bench.readers import TimeDomainCapture
-from pipelines.units import PA_PER_BAR
+from pipelines.core.units import PA_PER_BAR
+from pipelines.measurement.analysis import analysis_charge, analysis_trapped_charge
+from pipelines.measurement.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 
 
 @per_measurement_asset(

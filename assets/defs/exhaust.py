@@ -18,7 +18,8 @@ from assets.per_measurement import (
 )
 from assets.storage.files import partition_path, write_partition
 from pipelines.bench.readers import read_emissions_log, read_fuel_scales_log
-from pipelines.errors import BenchDataError
+from pipelines.core.accuracy import SR_TOLERANCE_PCT
+from pipelines.core.errors import BenchDataError
 from pipelines.exhaust.emissions import (
     CARBON_BALANCE_TOLERANCE,
     LAMBDA_BAND_PCT,
@@ -26,7 +27,7 @@ from pipelines.exhaust.emissions import (
     check_lambda_agreement,
     fired_measurement_rows,
 )
-from pipelines.exhaust.fuel_flow import SR_TOLERANCE_PCT, check_sr_within_tolerance
+from pipelines.exhaust.fuel_flow import check_sr_within_tolerance
 from pipelines.exhaust.uncertainty import measurement_uncertainty_rows
 
 

@@ -28,7 +28,7 @@ from pipelines.bench.contract import (
     read_campaign,
     read_measurement,
 )
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 NAME = re.compile(r"^[A-Za-z0-9._-]+$")
 REJECTIONS_DIR = ".rejections"

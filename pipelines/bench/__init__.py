@@ -11,13 +11,11 @@
 - ``encoder``: the encoder channels A/Z decoded into crank angle;
 - ``cycles``: cycle splitting, resampling to the grid, flags, pegging;
 - ``tdc``: firing TDC from motored recordings, the thermodynamic loss angle;
+- ``loss_angle``: the thermodynamic loss angle of a motored trace (heat-release shaping);
 - ``crank_angle``: the time-domain and crank-angle-domain paths to averaged cycles;
 - ``cylinder_layout``: firing order, TDC offsets and the ``pressure_<k>`` channels;
-- ``cylinders``: every cylinder's pressure cycles and metrics;
 - ``injection_channel``: the optional injection channel and its rules;
 - ``plausibility``: the physical plausibility gates of bench data;
-- ``measurement_analysis``: one measurement's combustion analysis as the heat-release and
-  combustion-metrics assets run it (the charge from the exhaust results, gates, u re-runs);
 - ``crosschecks``: cross-checks against the campaign (TDC probe and motored recordings) and
   the measurement's own physics (volumetric efficiency, fuel burn against the fuel fed).
 """

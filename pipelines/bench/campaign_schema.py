@@ -1,7 +1,7 @@
 """The schema of ``campaign.toml`` and ``measurement.toml`` (docs/bench_data.md, with the
 extensions listed in :mod:`pipelines.bench.contract`): one model per table, its keys the fields
 (a field without a default is required), each value read by its annotated type with the rules of
-:mod:`pipelines.toml_values` (:mod:`pipelines.toml_schema`).
+:mod:`pipelines.core.toml_values` (:mod:`pipelines.core.toml_schema`).
 
 A broken rule is a pydantic error whose type is the rule id of :data:`pipelines.bench.rules.RULES`
 and whose message names the key; :func:`pipelines.bench.contract.read_campaign` and
@@ -24,16 +24,16 @@ from typing import Annotated, Any, ClassVar, Self
 
 from pydantic import AfterValidator, BeforeValidator, Field, ValidationInfo, model_validator
 
-from pipelines import toml_values
 from pipelines.bench import plausibility
 from pipelines.bench.mdf4 import ChannelRef, parse_channel_map
-from pipelines.combustion.geometry import CylinderGeometry
-from pipelines.combustion.noise import AttenuationTable, validate_structure_attenuation
-from pipelines.errors import ConfigError
-from pipelines.exhaust.accuracy import UncertaintySpec
-from pipelines.exhaust.fuels import fuel_properties
-from pipelines.exhaust.humidity import INTAKE_H2O_MAX_MOL_PER_MOL
-from pipelines.toml_schema import (
+from pipelines.core import toml_values
+from pipelines.core.accuracy import UncertaintySpec
+from pipelines.core.errors import ConfigError
+from pipelines.core.fuels import fuel_properties
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.humidity import INTAKE_H2O_MAX_MOL_PER_MOL
+from pipelines.core.structure_attenuation import AttenuationTable, validate_structure_attenuation
+from pipelines.core.toml_schema import (
     KEY,
     TABLE,
     Integer,
@@ -48,8 +48,8 @@ from pipelines.toml_schema import (
     rule_error,
     text,
 )
-from pipelines.toml_values import TomlValueError
-from pipelines.units import ZERO_CELSIUS_K
+from pipelines.core.toml_values import TomlValueError
+from pipelines.core.units import ZERO_CELSIUS_K
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]+")
 MAX_NAME_CHARS = 100
@@ -173,7 +173,7 @@ class PressureSensorTable(TomlTable):
 
 class AmbientTable(TomlTable):
     """Extension ``[ambient]``: intake humidity for the NOx correction
-    (:mod:`pipelines.exhaust.humidity`)."""
+    (:mod:`pipelines.core.humidity`)."""
 
     intake_h2o_mol_per_mol: Annotated[
         float | None, number(lo=0.0, hi=INTAKE_H2O_MAX_MOL_PER_MOL)
@@ -282,7 +282,7 @@ class InjectionTable(TomlTable):
 
 class NoiseTable(TomlTable):
     """Extension ``[noise]``: the combustion-noise meter's structure attenuation (both arrays
-    empty: none; :func:`pipelines.combustion.noise.validate_structure_attenuation`)."""
+    empty: none; :func:`pipelines.core.structure_attenuation.validate_structure_attenuation`)."""
 
     structure_attenuation_hz: Numbers
     structure_attenuation_db: Numbers

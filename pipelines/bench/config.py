@@ -47,7 +47,7 @@ class CrankAngleConfig:
     """Half-width of the least-squares parabola fitted to the motored peak."""
     wall_temperature_k: float = 400.0
     """Wall temperature of the heat-loss shape of the loss-angle estimate of a motored cycle
-    (``pipelines.combustion.loss_angle``; assumed: a warm engine motored without combustion has
+    (``pipelines.bench.loss_angle``; assumed: a warm engine motored without combustion has
     its walls a little above the coolant, ~363 K; the scale is fitted, so 400 K or 450 K moves
     the forward models' estimate by 0.01-0.02 deg)."""
     max_cycles: int | None = None

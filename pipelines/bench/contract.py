@@ -2,7 +2,7 @@
 and validated into typed objects, the landing-folder layout, and the list of every rule a bench
 file can break.
 
-Every refusal raises :class:`pipelines.errors.BenchDataError` ``(path, rule, detail)`` whose ``rule``
+Every refusal raises :class:`pipelines.core.errors.BenchDataError` ``(path, rule, detail)`` whose ``rule``
 is one of :data:`RULES` (stable kebab-case ids, used by tests, the docs and the
 ``rejected_measurements`` artefact). The contract may be extended, never narrowed: the optional keys
 this project accepts beyond docs/bench_data.md are ``[encoder] loss_angle_deg`` (thermodynamic loss
@@ -25,7 +25,6 @@ from typing import Any, TypeVar
 
 from pydantic import ValidationError
 
-from pipelines import toml_schema
 from pipelines.bench import plausibility
 from pipelines.bench.campaign_schema import INLINE_TABLES, CampaignToml, MeasurementToml
 from pipelines.bench.campaign_schema import MAX_NAME_CHARS as MAX_NAME_CHARS
@@ -45,16 +44,17 @@ from pipelines.bench.rules import RULE_IDS as RULE_IDS
 from pipelines.bench.rules import RULES as RULES
 from pipelines.bench.rules import Rule as Rule
 from pipelines.bench.rules import fail as fail
-from pipelines.combustion.geometry import CylinderGeometry
-from pipelines.combustion.noise import (
+from pipelines.core import toml_schema
+from pipelines.core.accuracy import UncertaintySpec
+from pipelines.core.fuels import FuelProperties, fuel_properties
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.structure_attenuation import (
     ATTENUATION_CAMPAIGN,
     ATTENUATION_DEFAULT,
     ATTENUATION_NONE,
     DEFAULT_STRUCTURE_ATTENUATION,
     AttenuationTable,
 )
-from pipelines.exhaust.accuracy import UncertaintySpec
-from pipelines.exhaust.fuels import FuelProperties, fuel_properties
 
 PRESSURE_FILE_NAMES: tuple[str, ...] = (
     "pressure.tdms",
@@ -70,7 +70,7 @@ DEFAULT_MAX_TOML_BYTES = 1_000_000
 class FuelSpec:
     """One ``[fuels.<name>]`` table: nominal diesel energy share and the gas (if dual fuel), as
     named (``gas``, ``gas_composition``) and resolved once from the fuel registry
-    (``gas_fuel``, :func:`pipelines.exhaust.fuels.fuel_properties`): the stages receive the
+    (``gas_fuel``, :func:`pipelines.core.fuels.fuel_properties`): the stages receive the
     resolved fuel."""
 
     name: str
@@ -124,7 +124,7 @@ class Campaign:
     points the campaign was planned on; None = the warehouse's one."""
     intake_h2o_mol_per_mol: float | None = None
     """Extension ``[ambient] intake_h2o_mol_per_mol``: water in the intake air [mol/mol], for the
-    NOx humidity correction (:mod:`pipelines.exhaust.humidity`) when emissions.csv logs none."""
+    NOx humidity correction (:mod:`pipelines.core.humidity`) when emissions.csv logs none."""
     injection_signal: str = "current"
     """Extension: what the optional injection channel holds, ``[injection] signal`` ("current",
     A, or "needle_lift", mm; :mod:`pipelines.bench.injection_channel`)."""
@@ -138,7 +138,7 @@ class Campaign:
     """Where ``structure_attenuation`` comes from (:mod:`pipelines.combustion.noise`)."""
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
     """Extension ``[uncertainty]``: the instrument accuracies of the GUM budgets, with their
-    defaults (:class:`pipelines.exhaust.accuracy.UncertaintySpec`)."""
+    defaults (:class:`pipelines.core.accuracy.UncertaintySpec`)."""
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ TDC from motored recordings is :mod:`pipelines.bench.tdc`; :class:`CrankAngleCon
 settings of every step.
 
 Crank-angle grid: half-open ``[-360, 360)`` with firing TDC = 0 and intake BDC = -180, as
-``pipelines.combustion.geometry`` and ``pipelines.synthetic.engine_model``; default step 0.1 deg.
+``pipelines.core.geometry`` and ``pipelines.synthetic.engine_model``; default step 0.1 deg.
 """
 
 from __future__ import annotations

@@ -32,9 +32,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench.rules import fail
-from pipelines.combustion.thermodynamics import R_AIR_J_PER_KGK
-from pipelines.errors import BenchDataError
-from pipelines.units import PA_PER_BAR
+from pipelines.core.errors import BenchDataError
+from pipelines.core.thermodynamics import R_AIR_J_PER_KGK
+from pipelines.core.units import PA_PER_BAR
 
 # ----------------------------------------------------------------------------- TDC
 

@@ -22,7 +22,7 @@ import numpy.typing as npt
 from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.encoder import EncoderDecode
 from pipelines.bench.rules import fail
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

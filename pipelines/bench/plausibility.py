@@ -42,9 +42,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.bench.rules import fail
-from pipelines.combustion.friction import chen_flynn_fmep_pa
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
-from pipelines.units import PA_PER_BAR
+from pipelines.core.friction import chen_flynn_fmep_pa
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.units import PA_PER_BAR
 
 # ----------------------------------------------------------------------------- engine geometry
 
@@ -452,7 +452,7 @@ def check_motored_exponent(
 def fmep_bar_range(mean_piston_speed_m_per_s: float, pmax_bar: float) -> tuple[float, float]:
     """The plausible FMEP of a fired measurement at its mean piston speed S_p (m/s) and peak
     pressure (bar): [:data:`FMEP_BAR_MIN`, 2 x FMEP_CF + 0.5 bar], FMEP_CF = A + B p_max + C S_p
-    + D S_p^2 the Chen-Flynn correlation (:func:`pipelines.combustion.friction.chen_flynn_fmep_pa`;
+    + D S_p^2 the Chen-Flynn correlation (:func:`pipelines.core.friction.chen_flynn_fmep_pa`;
     ceiling :data:`FMEP_CORRELATION_FACTOR`,
     :data:`FMEP_CORRELATION_ALLOWANCE_BAR`)."""
     sp = float(mean_piston_speed_m_per_s)
@@ -601,6 +601,11 @@ def check_motored_capture(
         )
 
 
+IVC_TEMPERATURE_BAND_K: tuple[float, float] = (280.0, 450.0)
+"""Plausible gas temperature at IVC from the air flow [K] (the reasoning:
+:mod:`pipelines.combustion.trapped_mass`)."""
+
+
 def check_ivc_temperature_k(
     path: str | Path,
     t_ivc_k: float,
@@ -612,13 +617,11 @@ def check_ivc_temperature_k(
 ) -> None:
     """``implausible-ivc-temperature``: the IVC temperature of the trapped mass from the logged
     air flow (:func:`pipelines.combustion.trapped_mass.trapped_charge_from_air_flow`) within
-    :data:`pipelines.combustion.trapped_mass.IVC_TEMPERATURE_BAND_K` (280-450 K; the reasoning
-    is that module's). Outside it the air flow cannot be the engine's (under- or over-reading
+    :data:`IVC_TEMPERATURE_BAND_K` (280-450 K; the reasoning is
+    :mod:`pipelines.combustion.trapped_mass`'s). Outside it the air flow cannot be the engine's (under- or over-reading
     meter, wrong unit), EGR is recirculated but not logged (``egr_pct``), or the speed or the
     number of cylinders is wrong: the trapped mass, and with it the gas temperature of the heat
     release, would be wrong by the same factor."""
-    from pipelines.combustion.trapped_mass import IVC_TEMPERATURE_BAND_K
-
     lo, hi = band_k or IVC_TEMPERATURE_BAND_K
     if _outside(t_ivc_k, lo, hi):
         raise fail(

@@ -12,7 +12,7 @@
   ``injection_ca.csv`` of the layout of ``pressure_ca.csv`` in the crank-angle form; its rules in
   :mod:`pipelines.bench.injection_channel`).
 
-Every refusal is a :class:`pipelines.errors.BenchDataError` with a rule id of
+Every refusal is a :class:`pipelines.core.errors.BenchDataError` with a rule id of
 :data:`pipelines.bench.contract.RULES`. The time-domain pressure is converted from the sensor's unit
 to bar but NOT pegged (its zero is arbitrary; ``pipelines.bench.crank_angle`` pegs it). Extra columns are
 ignored (the contract may be extended, never narrowed).

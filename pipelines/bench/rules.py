@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import NamedTuple
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 __all__ = ["RULES", "RULE_IDS", "Rule", "fail"]
 

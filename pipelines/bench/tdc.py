@@ -1,7 +1,7 @@
 """Firing TDC from motored recordings (docs/method.md §5): the peak of the mean motored cycle
 (a least-squares parabola, sub-step) plus the thermodynamic loss angle (configured
 ``[encoder] loss_angle_deg``, else the recording's own estimate by
-:func:`pipelines.combustion.loss_angle.estimate_loss_angle`, heat-release shaping).
+:func:`pipelines.bench.loss_angle.estimate_loss_angle`, heat-release shaping).
 
 - time domain (:func:`tdc_from_motored_capture`): the index-to-TDC angle of one recording;
   several recordings are combined by :func:`combine_tdc_estimates` (circular mean);
@@ -22,12 +22,12 @@ from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import Campaign, Measurement
 from pipelines.bench.cycles import _check_rate, _flag_cycles, _pressure_at_angles, resample_cycles
 from pipelines.bench.encoder import decode_encoder
+from pipelines.bench.loss_angle import LOSS_ANGLE_METHOD, estimate_loss_angle
 from pipelines.bench.readers import CrankAngleCapture, TimeDomainCapture
 from pipelines.bench.rules import fail
-from pipelines.combustion.geometry import cylinder_volume_m3
-from pipelines.combustion.loss_angle import LOSS_ANGLE_METHOD, estimate_loss_angle
-from pipelines.combustion.thermodynamics import trapped_mass_kg
-from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
+from pipelines.core.geometry import cylinder_volume_m3
+from pipelines.core.thermodynamics import trapped_mass_kg
+from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -46,7 +46,7 @@ class TdcEstimate:
     loss_angle_source: str = "campaign"
     """One of :data:`LOSS_ANGLE_SOURCES`."""
     loss_angle_estimated_deg: float = float("nan")
-    """The recording's own estimate (:func:`pipelines.combustion.loss_angle.estimate_loss_angle`),
+    """The recording's own estimate (:func:`pipelines.bench.loss_angle.estimate_loss_angle`),
     made also when the campaign gives the loss angle; NaN when it failed."""
 
 
@@ -69,7 +69,7 @@ def _parabola_peak(x: FloatArray, y: FloatArray, half_width: float) -> tuple[flo
 
 LOSS_ANGLE_SOURCES: tuple[str, ...] = ("campaign", "estimated")
 """Where a motored recording's loss angle came from (``motored_tdc.loss_angle_source``): the
-campaign's ``[encoder] loss_angle_deg``, or :func:`pipelines.combustion.loss_angle.
+campaign's ``[encoder] loss_angle_deg``, or :func:`pipelines.bench.loss_angle.
 estimate_loss_angle` on the recording itself."""
 
 ESTIMATE_SPAN_DEG = 40.0
@@ -88,7 +88,7 @@ def _loss_angle(
     cfg: CrankAngleConfig,
 ) -> tuple[float, str, str, float]:
     """(loss angle used, its method, its source, the estimate): the estimate of
-    :func:`pipelines.combustion.loss_angle.estimate_loss_angle` on the pegged mean motored cycle
+    :func:`pipelines.bench.loss_angle.estimate_loss_angle` on the pegged mean motored cycle
     (``crank_deg`` ascending, ``pressure_bar`` absolute) with the charge of the measurement's
     intake state at BDC, always made; the loss angle used is ``[encoder] loss_angle_deg`` when the
     campaign gives it, else the estimate. Without the campaign's value an estimate that fails is

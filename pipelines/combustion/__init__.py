@@ -1,14 +1,9 @@
 """Combustion stage: from pegged pressure cycles to heat release and combustion metrics
 (docs/method.md §6).
 
-- ``geometry``: the slider-crank cylinder volume and its derivative;
-- ``thermodynamics``: gamma laws, trapped mass, wall heat transfer;
-- ``friction``: friction mean effective pressure (the Chen-Flynn correlation);
-- ``gas_properties``: caloric data of the charge from its composition (NASA polynomials, Justi);
 - ``trapped_mass``: trapped mass and IVC temperature (logged air flow, or an assumed temperature);
 - ``heat_release``: apparent net and gross heat release (Eq. 17), the filter, the fuel burn;
 - ``metrics``: IMEP, pmax, burn points per cycle and of the mean cycle, brake side, energy closure;
-- ``energy_balance``: combustion efficiency from the exhaust and the pressure, the energy balance;
 - ``events``: the combustion events of a heat release rate (pilot, low-temperature, main): SOCs, heats;
 - ``_kernels``: the numba kernels of ``metrics`` (private);
 - ``_kernel_tools``: the kernels' building blocks and parameter records (private);
@@ -16,7 +11,6 @@
 - ``noise``: pressure-rise rate, combustion noise dB, ringing;
 - ``cycle_statistics``: cycle-to-cycle variability, misfire and partial burn;
 - ``diagnostics``: polytropic sensor diagnostics;
-- ``loss_angle``: the thermodynamic loss angle of a motored trace (heat-release shaping);
 - ``indicating``: the indicating metrics of a measurement, gathered from the modules above;
 - ``uncertainty``: the metrics' uncertainty from the TDC, pegging and gain calibrations.
 """

@@ -78,7 +78,7 @@ class KernelArrays(NamedTuple):
     """Their steady state per unit input, ``sosfilt_zi`` (sections, 2)."""
     fb_coef: FloatArray
     """The charge's NASA coefficients for the fuel burn, (2 ranges, 16):
-    :meth:`pipelines.combustion.gas_properties.ChargeProperties.difference_arrays`."""
+    :meth:`pipelines.core.gas_properties.ChargeProperties.difference_arrays`."""
 
 
 class KernelParams(NamedTuple):

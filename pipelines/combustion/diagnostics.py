@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -40,19 +40,19 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.gas_properties import (
+from pipelines.core.gas_properties import (
     DEFAULT_LAMBDA,
     ChargeProperties,
     charge_properties,
     cp_from_coefficients,
     sensible_u_from_coefficients,
 )
-from pipelines.combustion.geometry import (
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,
 )
-from pipelines.combustion.thermodynamics import (
+from pipelines.core.thermodynamics import (
     DEFAULT_GAMMA,
     R_AIR_J_PER_KGK,
     combustion_chamber_area_m2,
@@ -596,7 +596,7 @@ def fuel_burn_rate_j_per_deg(
         dQ_f = c_v/R (V dp + p dV) + p dV + m dx [u_b(T) - u_u(T) - c_v/R T (R_b - R_u)] + dQ_w
 
     (Heywood §9.2.2 and Eq. 9.25 with a composition-dependent u; Gatowski et al., SAE 840359),
-    u the sensible energies of :mod:`pipelines.combustion.gas_properties` (unburned = air plus
+    u the sensible energies of :mod:`pipelines.core.gas_properties` (unburned = air plus
     residual gas, burned = the fuel's products at the measurement's lambda), x the burned
     fraction of the fuel. ``mass_gas_constant_j_per_k`` is m R_u of each cycle (p V / T at IVC);
     all arrays (cycles, n) or broadcastable.
@@ -642,8 +642,8 @@ def fuel_burn_heat_release(
     charge), each further pass (``burn_iterations``) x = (Q - Q_soc)/(Q_max - Q_soc) of the pass
     before, 0 before SOC, 1 after the maximum, dx/dphi by central differences.
 
-    ``charge`` default: :data:`pipelines.combustion.gas_properties.DEFAULT_LAMBDA` with diesel
-    (:data:`pipelines.exhaust.fuels.DIESEL`) and the default residual fraction. The trapped mass
+    ``charge`` default: :data:`pipelines.core.gas_properties.DEFAULT_LAMBDA` with diesel
+    (:data:`pipelines.core.fuels.DIESEL`) and the default residual fraction. The trapped mass
     is p_ivc V_ivc / (R_u T_ivc), T_ivc = ``config.ivc_temperature_k`` or the intake temperature.
     """
     cfg = config or HeatReleaseConfig()
@@ -710,7 +710,7 @@ def fuel_burn_heat_release(
 
 def default_charge() -> ChargeProperties:
     """The charge when the measurement gives none: diesel at
-    :data:`pipelines.combustion.gas_properties.DEFAULT_LAMBDA`, default residual fraction."""
-    from pipelines.exhaust.fuels import DIESEL
+    :data:`pipelines.core.gas_properties.DEFAULT_LAMBDA`, default residual fraction."""
+    from pipelines.core.fuels import DIESEL
 
     return charge_properties(DEFAULT_LAMBDA, DIESEL.h_to_c, DIESEL.o_to_c)

@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.combustion import cycle_statistics, diagnostics, injection, noise
-from pipelines.combustion.geometry import CylinderGeometry
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.structure_attenuation import DEFAULT_STRUCTURE_ATTENUATION, AttenuationTable
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -71,7 +72,7 @@ def indicating_metrics(
     injection_config: injection.InjectionConfig | None = None,
     ivc_deg: float = -140.0,
     evo_deg: float = 130.0,
-    structure_attenuation: noise.AttenuationTable | None = noise.DEFAULT_STRUCTURE_ATTENUATION,
+    structure_attenuation: AttenuationTable | None = DEFAULT_STRUCTURE_ATTENUATION,
 ) -> IndicatingMetrics:
     """Per-cycle columns (:data:`PER_CYCLE_COLUMNS`) and the per-measurement summary.
 

@@ -53,12 +53,6 @@ import polars as pl
 
 from pipelines.combustion._kernels import KernelArrays, KernelParams, metrics_kernel
 from pipelines.combustion.events import EVENT_HEAT_COLUMNS, combustion_events_deg
-from pipelines.combustion.gas_properties import ChargeProperties
-from pipelines.combustion.geometry import (
-    CylinderGeometry,
-    cylinder_volume_derivative_m3_per_deg,
-    cylinder_volume_m3,
-)
 from pipelines.combustion.heat_release import (
     CYCLE_DEG,
     HeatReleaseConfig,
@@ -72,12 +66,18 @@ from pipelines.combustion.heat_release import (
     window_indices,
     wrap_to_grid_deg,
 )
-from pipelines.combustion.thermodynamics import (
+from pipelines.core.fuels import DIESEL, FuelProperties
+from pipelines.core.gas_properties import ChargeProperties
+from pipelines.core.geometry import (
+    CylinderGeometry,
+    cylinder_volume_derivative_m3_per_deg,
+    cylinder_volume_m3,
+)
+from pipelines.core.thermodynamics import (
     combustion_chamber_area_m2,
     mean_piston_speed_m_per_s,
 )
-from pipelines.exhaust.fuels import DIESEL, FuelProperties
-from pipelines.units import PA_PER_BAR
+from pipelines.core.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -671,14 +671,14 @@ def fuel_energy_closure(
 
     (:func:`fuel_energy_per_cycle_j`, :func:`apparent_combustion_efficiency`), Q the heat released
     per cycle (``total_hr_j``, net: an *apparent* efficiency, below the true one by the wall loss).
-    LHV_diesel is :data:`pipelines.exhaust.fuels.DIESEL`'s (Table 6), LHV_gas that of the
-    campaign's resolved ``gas`` (:func:`pipelines.exhaust.fuels.fuel_properties`);
+    LHV_diesel is :data:`pipelines.core.fuels.DIESEL`'s (Table 6), LHV_gas that of the
+    campaign's resolved ``gas`` (:func:`pipelines.core.fuels.fuel_properties`);
     ``gas_g_per_s`` counts only with a ``gas`` (diesel alone otherwise).
 
     Returns ``fuel_energy_per_cycle_j`` and ``apparent_combustion_efficiency_pct`` (of the heat
     given: with the net heat, the ``combustion_metrics`` column ``net_heat_fraction_pct``; that
     table's ``apparent_combustion_efficiency_pct`` is the fuel burn's,
-    :mod:`pipelines.combustion.energy_balance`).
+    :mod:`pipelines.measurement.energy_balance`).
     """
     lhv = {"diesel": DIESEL.lhv_j_per_kg}
     if gas is not None:

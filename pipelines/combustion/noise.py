@@ -13,7 +13,7 @@ rise rate per millisecond, a combustion-noise level in dB and the ringing intens
   CNL = 10 log10 sum_k 10^((CPL_k + SA(f_k) + A(f_k)) / 10) over ``band_hz``. The A-weighting
   is the analytic one of IEC 61672-1:2013 (Eq. E.6, A(1 kHz) = 0 dB). The structure attenuation
   of a real meter is the meter's own table (AVL's is not published as numbers): the default
-  :data:`DEFAULT_STRUCTURE_ATTENUATION` is an *assumed* curve of the published shape (a
+  :data:`pipelines.core.structure_attenuation.DEFAULT_STRUCTURE_ATTENUATION` is an *assumed* curve of the published shape (a
   high-pass: strong attenuation of the low harmonics of the pressure, least near 1-3 kHz);
   pass ``attenuation=None`` for the pure A-weighted cylinder pressure level, or your meter's
   table, to compare with it. The measurement's level is the energy mean over the cycles,
@@ -35,13 +35,12 @@ rise rate per millisecond, a combustion-noise level in dB and the ringing intens
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
-from pipelines.units import PA_PER_BAR
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.structure_attenuation import DEFAULT_STRUCTURE_ATTENUATION
+from pipelines.core.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,53 +52,6 @@ RINGING_GAMMA = 1.35
 RINGING_GAS_CONSTANT_J_PER_KGK = 287.05
 DEFAULT_BAND_HZ: tuple[float, float] = (20.0, 20_000.0)
 """Band of the noise level: the audible range."""
-DEFAULT_STRUCTURE_ATTENUATION: tuple[tuple[float, ...], tuple[float, ...]] = (
-    (20.0, 100.0, 200.0, 500.0, 1_000.0, 2_000.0, 3_000.0, 5_000.0, 10_000.0, 20_000.0),
-    (-150.0, -115.0, -100.0, -85.0, -76.0, -70.0, -70.0, -73.0, -80.0, -90.0),
-)
-"""(frequency Hz, attenuation dB) of the default structure attenuation, interpolated linearly in
-log10(f): ASSUMED, of the shape of a meter's structure attenuation (strong at the low harmonics,
-least at 1-3 kHz); not a meter's table. A meter's own table gives levels comparable to it
-(``campaign.toml [noise] structure_attenuation_hz`` / ``structure_attenuation_db``)."""
-
-AttenuationTable = tuple[tuple[float, ...], tuple[float, ...]]
-"""(frequencies Hz, attenuation dB) of a structure-attenuation table."""
-
-ATTENUATION_DEFAULT = "assumed default (pipelines.combustion.noise.DEFAULT_STRUCTURE_ATTENUATION)"
-ATTENUATION_CAMPAIGN = "campaign.toml [noise]"
-ATTENUATION_NONE = "none: A-weighted cylinder pressure level"
-"""Values of ``combustion_noise_attenuation``: which structure attenuation the level used."""
-
-
-def validate_structure_attenuation(
-    frequency_hz: tuple[float, ...] | list[float], attenuation_db: tuple[float, ...] | list[float]
-) -> AttenuationTable | None:
-    """A structure-attenuation table checked for :func:`structure_attenuation_db`: as many
-    attenuations as frequencies, at least two points, frequencies finite, positive and strictly
-    increasing (the table is interpolated in log10 f), attenuations finite. Both empty: None,
-    the pure A-weighted cylinder pressure level. Raises ValueError naming the rule broken."""
-    hz = tuple(float(x) for x in frequency_hz)
-    db = tuple(float(x) for x in attenuation_db)
-    if len(hz) != len(db):
-        raise ValueError(
-            f"structure_attenuation_hz has {len(hz)} values, structure_attenuation_db {len(db)}: "
-            "one attenuation per frequency"
-        )
-    if not hz:
-        return None
-    if len(hz) < 2:
-        raise ValueError("structure_attenuation_hz needs at least 2 points (or none: [] and [])")
-    bad = [x for x in (*hz, *db) if not np.isfinite(x)]
-    if bad:
-        raise ValueError(f"structure attenuation values must be finite, got {bad[0]!r}")
-    if hz[0] <= 0:
-        raise ValueError(f"structure_attenuation_hz must be positive frequencies, got {hz[0]!r}")
-    for a, b in itertools.pairwise(hz):
-        if not b > a:
-            raise ValueError(
-                f"structure_attenuation_hz must increase strictly: {b!r} Hz after {a!r} Hz"
-            )
-    return hz, db
 
 
 def pressure_rise_rate_bar_per_ms(

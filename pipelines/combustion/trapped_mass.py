@@ -25,7 +25,7 @@ indicating systems):
 Without a logged air flow the trapped mass is p_ivc V_ivc / (R_u T_ivc) with T_ivc assumed (the
 intake air temperature, or a configured IVC temperature).
 
-Plausibility: :data:`IVC_TEMPERATURE_BAND_K`. A naturally aspirated or turbocharged-intercooled
+Plausibility: :data:`pipelines.bench.plausibility.IVC_TEMPERATURE_BAND_K`. A naturally aspirated or turbocharged-intercooled
 engine closes its inlet valve with the charge a little warmer than the manifold: the manifold air
 (about ambient to 60 C after an intercooler, 280-335 K) heated by the hot walls and ports and mixed
 with some 3-10 % of residual gas at 700-1000 K gives T_ivc about 300-400 K (Heywood §6.4,
@@ -44,12 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import window_indices
-from pipelines.combustion.thermodynamics import trapped_mass_kg
-
-IVC_TEMPERATURE_BAND_K: tuple[float, float] = (280.0, 450.0)
-"""Plausible gas temperature at IVC from the air flow [K] (module docstring)."""
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.thermodynamics import trapped_mass_kg
 
 SOURCE_AIR_FLOW = "air_flow"
 """``trapped_mass_source``: from the logged air flow (and gas flow, EGR) by the ideal-gas law."""

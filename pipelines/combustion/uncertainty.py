@@ -9,7 +9,7 @@ one-sided shifts s+ = y(x + u) - y(x) and s- = y(x - u) - y(x), not from the cen
 side may move the metric ten times the other). The three analyses fix a quadratic through them;
 for a normal input (each u here a standard uncertainty) its variance is the first-order term
 plus GUM 5.1.2's second-order term, u = sqrt(((s+ - s-)/2)^2 + (s+ + s-)^2 / 2)
-(:func:`pipelines.exhaust.gum.one_sided_contribution`). Why not the larger of |s+|, |s-|: for a
+(:func:`pipelines.core.gum.one_sided_contribution`). Why not the larger of |s+|, |s-|: for a
 normal input it is no standard deviation (it undershoots by a factor 1/sqrt(2) where the
 curvature dominates and overshoots by up to 22 % where slope and curvature are comparable), and GUM 4.3.8's asymmetric rectangular bounds
 describe an input known only between limits, not an output of a normal input. The one-sided
@@ -26,7 +26,7 @@ y at f(x)).
 - Pegging: an offset c added to the whole trace (IMEP is blind to it, the closed integral of
   c dV being zero; heat release and burn angles are not).
 
-Defaults (``[uncertainty]`` of campaign.toml, :class:`pipelines.exhaust.accuracy.
+Defaults (``[uncertainty]`` of campaign.toml, :class:`pipelines.core.accuracy.
 UncertaintySpec`): TDC 0.1 deg when ``index_to_tdc_deg`` is stated (a measured TDC: the
 resolution asked of TDC determination, e.g. AVL's "0.1 deg CA" for indicating, assumed here),
 0.2 deg when TDC comes from the motored peak plus a loss angle (assumed: about a third of a
@@ -42,9 +42,9 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import HeatReleaseConfig
-from pipelines.exhaust.gum import one_sided_contribution
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.gum import one_sided_contribution
 
 FloatArray = npt.NDArray[np.float64]
 

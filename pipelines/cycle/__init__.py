@@ -8,7 +8,6 @@ points that stand for it (docs/method.md §1-4).
 - ``engine_trace``: the engine trace of a vehicle over the cycle and the checks on it;
 - ``gearshift``: WLTP gear selection for manual gearboxes (GTR 15 Annex 2), a package;
 - ``suite_vehicle``: a vehicle of the gear-shift suite's tables as a pipeline vehicle;
-- ``engine_map``: a tabulated engine map, bilinear interpolation, mapping to another engine;
 - ``clustering``: density-based grid clustering of the operating points (paper §3);
 - ``coverage``: how much of the cycle the bench operating points stand for;
 - ``op_selection``: how well N operating points stand for the cycle, and a better selection;

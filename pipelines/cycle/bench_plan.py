@@ -4,7 +4,7 @@ engine trace lies between measured points (docs/method.md §4b).
 The cycle's g/km counts every second (:mod:`pipelines.exhaust.cycle_results`); a powered second
 outside the grid OPs' cells is interpolated between the measured points in (engine speed, engine
 power) when it lies inside their convex hull and extrapolated on a plane when not
-(:mod:`pipelines.exhaust.cycle_estimate`). So the plan is judged by the positive engine work of
+(:mod:`pipelines.core.cycle_estimate`). So the plan is judged by the positive engine work of
 the seconds that are *held*: in a measured cell or inside the hull,
 
     held_pct = 100 (W_cells + W_hull) / W_cycle,  W = sum over seconds of max(P_e, 0) * 1 s,
@@ -28,7 +28,7 @@ benchmark measures (docs/operating_points.md).
 Per point: ``cycle_seconds`` (the seconds it stands for: the grid OP's cell, the idle seconds, and
 for every other point the held powered seconds outside the cells nearest to it in the
 normalised coordinates) and ``effective_seconds`` = sum_k H_ki, its weight in the estimate
-(the smoother H of :mod:`pipelines.exhaust.cycle_estimate` over every powered and idle second,
+(the smoother H of :mod:`pipelines.core.cycle_estimate` over every powered and idle second,
 the cells' seconds included, as :mod:`pipelines.exhaust.cycle_results` estimates them):
 d(g/km)/d(rate_i) = effective_seconds / d. ``expected_u_share_pct``: the share of point i in
 sum_j (effective_seconds_j P_j)^2, the share of the independent (random) instrument variance of
@@ -43,9 +43,9 @@ import numpy.typing as npt
 import polars as pl
 from scipy.spatial import ConvexHull, QhullError
 
+from pipelines.core.cycle_estimate import inside_hull, smoother_matrix
 from pipelines.cycle.clustering import sampling_frequency_hz
 from pipelines.cycle.coverage import positive_power_kw, second_modes, seconds_per_operating_point
-from pipelines.exhaust.cycle_estimate import inside_hull, smoother_matrix
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -1,6 +1,6 @@
 """How well N operating points stand for the cycle, and a selection that does better.
 
-Truth: an engine map (:mod:`pipelines.cycle.engine_map`; the synthetic bench's forward model) gives
+Truth: an engine map (:mod:`pipelines.core.engine_map`; the synthetic bench's forward model) gives
 the mass rate of fuel, CO2, NOx and CO at every second of the back-calculated engine trace; the
 cycle integral is M = sum_i m(n_i, T_i) * 1 s over the counted seconds.
 
@@ -41,6 +41,12 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
+from pipelines.core.engine_map import (
+    SPECIES,
+    EngineMap,
+    ReferenceEngine,
+    vehicle_mass_rate_g_per_s,
+)
 from pipelines.cycle.clustering import (
     counted_mask,
     grid_cells,
@@ -48,12 +54,6 @@ from pipelines.cycle.clustering import (
     select_operating_points,
 )
 from pipelines.cycle.coverage import second_modes
-from pipelines.cycle.engine_map import (
-    SPECIES,
-    EngineMap,
-    ReferenceEngine,
-    vehicle_mass_rate_g_per_s,
-)
 from pipelines.cycle.vehicle import Engine
 
 FloatArray = npt.NDArray[np.float64]
@@ -450,7 +450,7 @@ def op_selection_error(
     its step; the vehicle's step and ``grid_factors`` times it) or ``pam_<weighting>``
     (``selection`` the method, the steps being the normalisation scales; N ascending, each PAM
     run warm-started from the N - 1 medoids). ``engine``: the
-    vehicle's engine when it is not the map's (see :func:`~pipelines.cycle.engine_map.on_map_engine`).
+    vehicle's engine when it is not the map's (see :func:`~pipelines.core.engine_map.on_map_engine`).
     """
     ct = counted_trace(trace)
     if ct.speed_rpm.size == 0:
@@ -543,7 +543,7 @@ def optimised_operating_points(
 
 
 def map_engine_of(engine: Engine) -> ReferenceEngine:
-    """A vehicle's engine as the :class:`~pipelines.cycle.engine_map.ReferenceEngine` the map is
+    """A vehicle's engine as the :class:`~pipelines.core.engine_map.ReferenceEngine` the map is
     placed on (idle, rated speed, maximum torque, rated power)."""
     return ReferenceEngine(
         engine.idle_speed_rpm, engine.rated_speed_rpm, engine.max_torque_nm, engine.rated_power_kw

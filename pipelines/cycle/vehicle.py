@@ -20,7 +20,7 @@ Layout (units in the key names)::
                     grid_torque_step_nm, [grid_speed_origin_rpm], [grid_torque_origin_nm],
                     n_operating_points, crank_resolution_deg
 
-Any invalid entry raises :class:`pipelines.errors.ConfigError` naming the file and the key.
+Any invalid entry raises :class:`pipelines.core.errors.ConfigError` naming the file and the key.
 """
 
 from __future__ import annotations
@@ -36,7 +36,9 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from pipelines import toml_values
+from pipelines.core import toml_values
+from pipelines.core.errors import ConfigError
+from pipelines.core.toml_values import TomlValueError
 from pipelines.cycle.dynamics import (
     dynamic_tyre_radius_m,
     frontal_area_m2,
@@ -44,8 +46,6 @@ from pipelines.cycle.dynamics import (
     physical_to_coastdown,
 )
 from pipelines.cycle.wltc import power_to_mass_ratio_w_per_kg, wltc_class
-from pipelines.errors import ConfigError
-from pipelines.toml_values import TomlValueError
 
 if TYPE_CHECKING:  # pragma: no cover
     from pipelines.cycle.gearshift.model import GearshiftVehicle
@@ -274,7 +274,7 @@ class Vehicle:
 
 @contextmanager
 def _config_key(path: Path) -> Iterator[None]:
-    """A broken TOML value rule (:mod:`pipelines.toml_values`) as a ConfigError naming the key."""
+    """A broken TOML value rule (:mod:`pipelines.core.toml_values`) as a ConfigError naming the key."""
     try:
         yield
     except TomlValueError as exc:

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.errors import ConfigError
+from pipelines.core.errors import ConfigError
 
 WLTC_CLASSES: tuple[str, ...] = ("1", "2", "3a", "3b")
 PMR_CLASS_1_MAX_W_PER_KG = 22.0

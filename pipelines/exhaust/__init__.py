@@ -1,19 +1,12 @@
 """Exhaust stage: fuel properties, fuel flows from the scales, emissions per measurement and their
 cycle weighting (docs/method.md §7).
 
-- ``species``: the gas components' atoms, formation enthalpies and LHVs (Cantera's NASA data);
-- ``fuels``: the fuel registry (``pipelines/data/fuels.toml``): every fuel's properties from its
-  composition, Table 6 beside, blends;
 - ``fuel_flow``: mass flows from the scale logs, substitution ratio, BSFC, brake efficiency;
 - ``emissions``: steady-window means, lambda three ways, exhaust flow, brake-specific emissions;
 - ``rules``: every rule the analyzer and fuel-scale stage can break;
 - ``plausibility``: the physical plausibility gates of the analyzer and fuel-scale logs;
-- ``humidity``: the NOx intake-humidity correction (40 CFR 1065.670);
 - ``cycle_weighting``: the emissions weighted by each operating point's share of the cycle;
 - ``cycle_results``: g/km and l/100 km over every second of the cycle, each part apart;
-- ``cycle_estimate``: the rate between the measured points and its model uncertainty;
-- ``gum``: the GUM tools (propagation, sensitivity coefficients, Monte Carlo, budgets);
-- ``accuracy``: the instruments' accuracy and the ``[uncertainty]`` table of ``campaign.toml``;
 - ``uncertainty``: the uncertainty budgets of the fuel flows, the SR and the emissions (§11);
 - ``significance``: which changes between fuels the uncertainty makes significant.
 """

@@ -11,7 +11,7 @@ l/100 km). Every second of the engine trace is counted, by what the engine does 
   m_covered = sum_i m_dot_i t_i (``cells="cell"``: the paper's cell approximation, which on
   the demo puts NOx 1.7 % and CO2 1.2 % low, docs/operating_points.md);
 - **uncovered**: powered seconds outside the measured cells, each at the rate estimated at its
-  speed and power from the measured points (:mod:`pipelines.exhaust.cycle_estimate`:
+  speed and power from the measured points (:mod:`pipelines.core.cycle_estimate`:
   interpolation between them, a least-squares trend beyond them), clipped at zero;
 - **idle**: standstill, neutral and clutch-open seconds, the engine at its idle speed without
   load: the same estimate at (idle speed, P = 0), which is the measured rate when the plan
@@ -44,13 +44,13 @@ Uncertainty (GUM, docs/method.md §11). Two parts, each in a column of its own, 
   them) splits into a random part (``..._random``), independent between measurements (GUM
   Eq. (10)), and a systematic rest sqrt(u^2 - u_A^2), fully correlated across the OPs of a
   campaign (GUM Eq. (13), r = 1): u^2(y) = sum_j (w_j u_A,j)^2 + (sum_j w_j u_B,j)^2
-  (:func:`pipelines.exhaust.gum.weighted_sum_uncertainty`; the weights may be negative in an
+  (:func:`pipelines.core.gum.weighted_sum_uncertainty`; the weights may be negative in an
   extrapolation and the systematic sum keeps their signs). A rate without a random part stated
   is taken as all systematic. ``u_<q>_covered_g_per_km`` is the same for the covered part.
 - ``u_<q>_model_g_per_km``: the estimate's model uncertainty over the estimated seconds
   (covered unless ``cells="cell"``, uncovered, idle, overrun without fuel cut-off): the error
   variance of their sum under a thin-plate generalised covariance, scaled by the measured points' leave-one-out errors, with the t factor
-  of its degrees of freedom (:func:`pipelines.exhaust.cycle_estimate.loo_scaled_model_u`); with
+  of its degrees of freedom (:func:`pipelines.core.cycle_estimate.loo_scaled_model_u`); with
   fewer than three degrees of freedom (seven points with the P^2 drift) the spread of the
   candidate models fitted to the same points. With ``cells="cell"`` the covered part carries
   none: it is the paper's cell approximation, the measured rate standing for its cell, whose
@@ -64,7 +64,7 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from pipelines.exhaust.cycle_estimate import (
+from pipelines.core.cycle_estimate import (
     CANDIDATE_MODELS,
     ESTIMATE_DESCRIPTION,
     ESTIMATE_MODEL,
@@ -131,7 +131,7 @@ def signed_weighted_sum_uncertainty(
 ) -> float:
     """u of y = sum w_j y_j with the random parts independent and the systematic parts fully
     correlated, the weights' signs kept (GUM Eq. (13) with r = 1: u^2 = sum (w_j u_A,j)^2 +
-    (sum w_j u_B,j)^2); equal to :func:`pipelines.exhaust.gum.weighted_sum_uncertainty` for
+    (sum w_j u_B,j)^2); equal to :func:`pipelines.core.gum.weighted_sum_uncertainty` for
     non-negative weights."""
     return float(np.sqrt(np.sum((weights * u_random) ** 2) + np.sum(weights * u_systematic) ** 2))
 

@@ -26,16 +26,9 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.errors import BenchDataError
-from pipelines.exhaust import humidity, plausibility
-from pipelines.exhaust.fuel_flow import (
-    brake_power_kw,
-    fuel_flow_row,
-    fuel_flows_from_log,
-    raise_if_not_consuming,
-    substitution_ratio_table,
-)
-from pipelines.exhaust.fuels import (
+from pipelines.core import humidity
+from pipelines.core.errors import BenchDataError
+from pipelines.core.fuels import (
     DIESEL,
     M_AIR_G_PER_MOL,
     M_C_G_PER_MOL,
@@ -43,6 +36,14 @@ from pipelines.exhaust.fuels import (
     FuelProperties,
     blend_properties,
     carbon_ratio_to_diesel,
+)
+from pipelines.exhaust import plausibility
+from pipelines.exhaust.fuel_flow import (
+    brake_power_kw,
+    fuel_flow_row,
+    fuel_flows_from_log,
+    raise_if_not_consuming,
+    substitution_ratio_table,
 )
 from pipelines.exhaust.rules import EMISSIONS_RULES as EMISSIONS_RULES
 
@@ -268,7 +269,7 @@ def measurement_emissions(
     dry unless the campaign says otherwise): the concentrations are put on the dry basis with the
     balance's water, and the row reports them dry (``analyzer_basis`` says what was logged).
 
-    Intake humidity (:mod:`pipelines.exhaust.humidity`): the logged ``intake_h2o_mol_per_mol``
+    Intake humidity (:mod:`pipelines.core.humidity`): the logged ``intake_h2o_mol_per_mol``
     channel's mean, else the given ``intake_h2o_mol_per_mol`` (campaign.toml): it enters the
     exhaust balance's water and corrects NOx by 40 CFR 1065.670 (``nox_humidity_corrected_*``
     columns); without either, nothing is corrected and ``nox_humidity_correction`` says so.
@@ -333,7 +334,7 @@ def _intake_humidity(
 ) -> tuple[float | None, str]:
     """The intake water [mol/mol] and where it comes from: the logged channel's mean ("logged"),
     else ``given`` ("campaign"), else None ("none"). A logged mean outside 0 to
-    :data:`pipelines.exhaust.humidity.INTAKE_H2O_MAX_MOL_PER_MOL` is refused
+    :data:`pipelines.core.humidity.INTAKE_H2O_MAX_MOL_PER_MOL` is refused
     (``implausible-concentration``)."""
     if "intake_h2o_mol_per_mol" in measured:
         x = float(measured["intake_h2o_mol_per_mol"])
@@ -423,7 +424,7 @@ def _exhaust_balance(
 
 AFR_BASIS = "atom-balance"
 """The one stoichiometric AFR basis of every lambda and of the exhaust flow: the atom balance of
-the burnt blend's H/C and O/C (:func:`pipelines.exhaust.fuels.stoichiometric_afr`; diesel CH1.80
+the burnt blend's H/C and O/C (:func:`pipelines.core.fuels.stoichiometric_afr`; diesel CH1.80
 14.50, the paper's LPG 15.55). Brettschneider's lambda and the 40 CFR 1065.655 chemical balance are
 written in the same H/C, so lambda from the flows on this basis is the same quantity, and the
 lambda-agreement check does not absorb a built-in 0.7 % offset. Table 6's diesel 14.6 (a rounded
@@ -563,7 +564,7 @@ def fired_measurement_rows(
     ``strict_scales`` an unsteady log raises ``BenchDataError``, else the ``*_steady`` flags
     say so), then :func:`measurement_emissions` with those flows and the blend of diesel and
     ``gas`` (the campaign's gas as resolved from the registry,
-    :func:`pipelines.exhaust.fuels.fuel_properties`; None for diesel alone). ``keys`` (campaign,
+    :func:`pipelines.core.fuels.fuel_properties`; None for diesel alone). ``keys`` (campaign,
     measurement, op, fuel ...) lead both rows.
     """
     gas_props = gas

@@ -29,7 +29,8 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.errors import BenchDataError
+from pipelines.core.accuracy import SR_TOLERANCE_PCT
+from pipelines.core.errors import BenchDataError
 
 
 @dataclass(frozen=True)
@@ -347,11 +348,6 @@ def fuel_flow_row(flows: dict[str, FuelFlow]) -> dict[str, float | bool]:
         row[f"{name}_drift_z"] = f.drift_z
     row["scale_window_s"] = flows["diesel"].duration_s
     return row
-
-
-SR_TOLERANCE_PCT = 2.0
-"""Default band for |SR measured - SR nominal|, percentage points of energy share (assumed: the
-EGCU calibration holds the energy share to about +-2 points; not from the paper)."""
 
 
 def check_sr_within_tolerance(

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 from pipelines.exhaust.rules import EMISSIONS_RULES
 
 O2_PCT_MAX = 20.95
@@ -95,7 +95,7 @@ def check_analyzer_concentrations(
     :data:`MAX_SAMPLES_OUTSIDE` of the samples); the means of the ppm channels within
     :data:`PPM_RANGES` and mean CO2 >= :data:`CO2_PCT_MEAN_MIN` times ``carbon_ratio`` (the
     blend's carbon per mole of stoichiometric O2 over diesel's, at most 1:
-    :func:`pipelines.exhaust.fuels.carbon_ratio_to_diesel`)."""
+    :func:`pipelines.core.fuels.carbon_ratio_to_diesel`)."""
     n = max(log.height, 1)
     for channel, limit in (("o2_pct", O2_PCT_MAX), ("co2_pct", CO2_PCT_MAX)):
         x = log.get_column(channel).to_numpy()

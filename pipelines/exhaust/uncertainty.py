@@ -1,7 +1,7 @@
 """Measurement uncertainty of the fuel flows, the substitution ratio and the brake-specific
 emissions: the GUM budgets (docs/method.md §11) of one measurement and of the cycle weighting,
-built with the tools of :mod:`pipelines.exhaust.gum` from the instrument accuracies a campaign
-states (:class:`pipelines.exhaust.accuracy.UncertaintySpec`, campaign.toml ``[uncertainty]``).
+built with the tools of :mod:`pipelines.core.gum` from the instrument accuracies a campaign
+states (:class:`pipelines.core.accuracy.UncertaintySpec`, campaign.toml ``[uncertainty]``).
 
 Random and systematic parts. Each budget is split into the part that is independent between
 measurements (Type A: the scatter of the window means, the fitted slope's standard error) and the
@@ -9,7 +9,7 @@ part shared by every measurement of a campaign (Type B: instrument calibration, 
 torque accuracy). A difference between two fuels at one OP on the same bench carries the random
 parts of both, the systematic ones cancelling to first order (GUM 5.2, correlated inputs with
 r = 1: u^2(y1 - y2) = u_A^2(y1) + u_A^2(y2) + (u_B,rel (y1 - y2))^2,
-:func:`pipelines.exhaust.gum.difference_uncertainty`).
+:func:`pipelines.core.gum.difference_uncertainty`).
 """
 
 from __future__ import annotations
@@ -24,12 +24,12 @@ import numpy.typing as npt
 import polars as pl
 
 # The GUM tools, the [uncertainty] table and the report's significance sentences moved to
-# pipelines.exhaust.gum, .accuracy and .significance; they are imported here under their names
+# pipelines.core.gum, .accuracy and .significance; they are imported here under their names
 # as well (the package's export table and the report still import them from this module).
-from pipelines.exhaust.accuracy import ANALYZER_CHANNELS, UncertaintySpec
+from pipelines.core.accuracy import ANALYZER_CHANNELS, UncertaintySpec
+from pipelines.core.fuels import FuelProperties
+from pipelines.core.gum import SQRT3, sensitivity_coefficients, weighted_sum_uncertainty
 from pipelines.exhaust.fuel_flow import FuelFlow, fuel_flows_from_log
-from pipelines.exhaust.fuels import FuelProperties
-from pipelines.exhaust.gum import SQRT3, sensitivity_coefficients, weighted_sum_uncertainty
 
 # --- fuel flows and SR ------------------------------------------------------------------------
 
@@ -341,8 +341,8 @@ def measurement_uncertainty_rows(
     flows fitted again, SR by :func:`sr_uncertainty_columns`, the g/kWh values by
     :func:`emissions_uncertainty_columns` through
     :func:`pipelines.exhaust.emissions.measurement_emissions` itself on the window means."""
+    from pipelines.core.fuels import DIESEL
     from pipelines.exhaust.emissions import measurement_emissions
-    from pipelines.exhaust.fuels import DIESEL
 
     gas_props = gas
     flows = fuel_flows_from_log(scales_log)

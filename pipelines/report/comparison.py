@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import polars as pl
 
 from pipelines.core import quantities as units
-from pipelines.ordering import fuel_order, op_order
+from pipelines.core.ordering import fuel_order, op_order
 from pipelines.report.document import Block, Heading, Paragraph, Table
 
 __all__ = ["COMPARED_METRICS", "campaign_comparison_blocks"]

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Sequence
 
 import polars as pl
 
-from pipelines.ordering import fuel_order, natural_key, op_order
+from pipelines.core.ordering import fuel_order, natural_key, op_order
 from pipelines.report.document import Block, Contents, FigureRef, Heading, Paragraph, Table
 from pipelines.report.findings import (
     change_summary,

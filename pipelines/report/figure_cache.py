@@ -43,7 +43,7 @@ CACHE_FORMAT = "cyclebench-figure-key/1"
 """Changes when the key's recipe changes (every figure then redraws once)."""
 
 FIGURE_MODULES = (
-    "pipelines.ordering",
+    "pipelines.core.ordering",
     "pipelines.report.figure_cache",
     "pipelines.report.figure_inputs",
     "pipelines.report.figure_style",

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from pipelines.ordering import fuel_order, op_order
+from pipelines.core.ordering import fuel_order, op_order
 from pipelines.report.figure_inputs import (  # moved there, still importable from here
     nearest_motored_trace as nearest_motored_trace,
 )
@@ -212,7 +212,7 @@ ENERGY_PARTS: tuple[tuple[str, str], ...] = (
     ("energy_unaccounted_j", "unaccounted (pressure vs exhaust)"),
 )
 """The stacked parts of the energy-balance figure, bottom up, and their legend labels (the
-columns of :data:`pipelines.combustion.energy_balance.ENERGY_BALANCE_COLUMNS`)."""
+columns of :data:`pipelines.measurement.energy_balance.ENERGY_BALANCE_COLUMNS`)."""
 
 
 def plot_energy_balance(frame: pl.DataFrame, *, title: str = "") -> bytes:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from pipelines.ordering import fuel_order, op_order
+from pipelines.core.ordering import fuel_order, op_order
 from pipelines.report.figure_style import STYLE
 from pipelines.report.figures_cycle import figure_png, legend_outside, new_figure, set_title
 

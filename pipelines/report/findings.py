@@ -11,7 +11,7 @@ from itertools import pairwise
 import polars as pl
 
 from pipelines.core import quantities as units
-from pipelines.ordering import fuel_order, op_order
+from pipelines.core.ordering import fuel_order, op_order
 from pipelines.report.document import Table
 
 

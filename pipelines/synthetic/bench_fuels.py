@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pipelines.errors import ConfigError
+from pipelines.core.errors import ConfigError
 from pipelines.synthetic.thermo import species_atoms, species_formation_enthalpy_j_per_mol
 
 FUELS_TOML = Path(str(resources.files("pipelines") / "data" / "fuels.toml"))

@@ -36,10 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.units import PA_PER_BAR
 from pipelines.synthetic.bench_fuels import DIESEL, BenchFuel
 from pipelines.synthetic.engine_model import wiebe_rate_per_deg
-from pipelines.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 

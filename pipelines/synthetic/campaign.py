@@ -46,7 +46,8 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.combustion.geometry import CylinderGeometry
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.bench_fuels import BenchFuel, bench_fuel
 from pipelines.synthetic.cylinder import wall_temperatures
@@ -78,7 +79,6 @@ from pipelines.synthetic.writers import (
     write_pressure_file,
     write_toml,
 )
-from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import (
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,

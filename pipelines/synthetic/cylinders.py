@@ -19,9 +19,9 @@ from collections.abc import Mapping
 import numpy as np
 import numpy.typing as npt
 
+from pipelines.core.units import PA_PER_BAR
 from pipelines.synthetic.engine_model import CRANK_STEP_DEG, full_cycle_grid_deg
 from pipelines.synthetic.signals import Capture
-from pipelines.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -15,7 +15,7 @@ Speed: one point takes ~30 ms (a full-cycle simulation per secant step, 3 steps)
 of a trace would take ~25 s. The map is therefore tabulated once on a grid
 (:func:`tabulate_engine_map`, ``scripts/tabulate_engine_map.py`` writes the bundled
 ``pipelines/data/engine_map/synthetic_df100.csv``) and evaluated by bilinear interpolation
-(:func:`pipelines.cycle.engine_map.mass_rate_g_per_s`, microseconds for a whole trace);
+(:func:`pipelines.core.engine_map.mass_rate_g_per_s`, microseconds for a whole trace);
 :func:`engine_map_g_per_s` is that vectorised pure function.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.cycle.engine_map import (
+from pipelines.core.engine_map import (
     MAP_COLUMNS,
     EngineMap,
     bundled_map_path,
@@ -35,6 +35,7 @@ from pipelines.cycle.engine_map import (
     load_engine_map,
     mass_rate_g_per_s,
 )
+from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
 from pipelines.synthetic.bench_fuels import (
     M_CO2_G_PER_MOL,
     M_CO_G_PER_MOL,
@@ -49,7 +50,6 @@ from pipelines.synthetic.operating_point import (
     intake_manifold_pressure_pa,
     solve_operating_point,
 )
-from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -105,7 +105,7 @@ def tabulate_engine_map(
     fuel: str = "DF100",
 ) -> pl.DataFrame:
     """The forward model on every node of ``speed_axis_rpm`` x ``torque_axis_nm``: a long table
-    of :data:`~pipelines.cycle.engine_map.MAP_COLUMNS` (~13 ms per node)."""
+    of :data:`~pipelines.core.engine_map.MAP_COLUMNS` (~13 ms per node)."""
     tpl = load_bench_template()
     rows: list[dict[str, float]] = []
     for n in np.asarray(speed_axis_rpm, dtype=np.float64):

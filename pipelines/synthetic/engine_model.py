@@ -23,7 +23,7 @@ Sources:
   referenced to the motored pressure of the same cycle; per crank degree h A (T - T_w) / (6 N).
 - Indicated mean effective pressure: IMEP = W_i / V_d (Heywood, ch. 2).
 
-Crank angle convention as ``pipelines.combustion.geometry``: 0 = firing TDC, -180 = intake BDC,
+Crank angle convention as ``pipelines.core.geometry``: 0 = firing TDC, -180 = intake BDC,
 +180 = expansion BDC, +-360 = gas-exchange TDC. A full cycle is the half-open range [-360, 360).
 """
 
@@ -36,7 +36,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import (
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,

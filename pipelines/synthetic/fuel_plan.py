@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipelines.errors import ConfigError
+from pipelines.core.errors import ConfigError
 from pipelines.synthetic.bench_fuels import bench_fuel
 
 DEFAULT_GAS = "lpg"

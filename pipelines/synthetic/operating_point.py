@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic import thermo as th
 from pipelines.synthetic.bench_fuels import (

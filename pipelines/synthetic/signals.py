@@ -32,7 +32,8 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import CylinderGeometry
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.core.units import PA_PER_BAR
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.cylinder import (
     BenchFullCycle,
@@ -43,7 +44,6 @@ from pipelines.synthetic.engine_model import CRANK_STEP_DEG
 from pipelines.synthetic.operating_point import OperatingPointSolution
 from pipelines.synthetic.sensors import IDEAL_SENSOR, SensorErrors, thermal_shock_bar
 from pipelines.synthetic.thermo import air_tables
-from pipelines.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 

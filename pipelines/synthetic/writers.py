@@ -16,10 +16,10 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
+from pipelines.core.units import PA_PER_BAR
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.engine_model import CRANK_STEP_DEG
 from pipelines.synthetic.signals import INJECTOR_NOISE_A, Capture
-from pipelines.units import PA_PER_BAR
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -94,7 +94,7 @@ def test_measured_tdc_replaces_the_motored_one(processed_campaign: ProcessedCamp
     from assets.resources import CyclebenchSettings
     from pipelines.bench.contract import MeasuredTdc, read_campaign
     from pipelines.bench.tdc import TdcEstimate, combine_tdc_estimates
-    from pipelines.errors import BenchDataError
+    from pipelines.core.errors import BenchDataError
 
     settings = CyclebenchSettings(
         warehouse=str(processed_campaign.wh), landing=str(processed_campaign.landing)

@@ -1,7 +1,7 @@
 """Every cylinder in the warehouse: the shared processed campaign (one indicated cylinder, no
 firing order) gives one ``cylinder_metrics`` row per measurement, the indicated cylinder's, equal
 to ``combustion_metrics`` (same cycles, same analysis), and ``cylinder_balance`` shows no spread.
-The per-cylinder figures against truth are tests/pipelines/bench/test_cylinders.py."""
+The per-cylinder figures against truth are tests/pipelines/measurement/test_cylinders.py."""
 
 import pytest
 from campaigns import ProcessedCampaign

@@ -17,7 +17,7 @@ import polars as pl
 import warehouse_writer as ww
 
 from assets.storage import landing as bench_landing
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 def hashes(root: Path) -> dict[str, str]:

@@ -18,7 +18,7 @@ from assets.defs.bench import CAPTURES, CaptureCache
 from assets.partitions import measurement_partitions
 from assets.per_measurement import uncertainty_of
 from assets.storage.landing import load_campaign, load_measurement
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 STEPS = {
     # op -> (its assets, its checks)

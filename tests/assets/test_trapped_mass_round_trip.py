@@ -8,8 +8,8 @@ import pytest
 from campaigns import ProcessedCampaign
 from pipeline_cli import query
 
-from pipelines.combustion.geometry import cylinder_volume_m3
 from pipelines.combustion.trapped_mass import SOURCE_AIR_FLOW, SOURCE_ASSUMED_T_IVC
+from pipelines.core.geometry import cylinder_volume_m3
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("processed_campaign")]
 

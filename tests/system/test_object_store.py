@@ -231,7 +231,7 @@ def test_per_measurement_assets_on_s3_equal_local(runs: dict, s3: dict[str, str]
 def test_rejection_records_on_s3(s3: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
     """A measurement set aside on an s3:// warehouse is recorded in the bucket, listed, cleared."""
     from assets.storage.landing import clear_rejection, record_rejection, rejections_frame
-    from pipelines.errors import BenchDataError
+    from pipelines.core.errors import BenchDataError
 
     for k, v in s3.items():
         monkeypatch.setenv(k, v)

@@ -17,7 +17,7 @@ from assets.storage import views as warehouse_views
 from assets.storage.files import write_parquet_atomic
 from cyclebench import cli
 from pipelines.bench import contract as bc
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 REPO = Path(__file__).resolve().parents[2]
 

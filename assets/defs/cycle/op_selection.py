@@ -8,7 +8,7 @@ import polars as pl
 from assets.figures import markdown_table, save_figure_spec
 from assets.resources import CyclebenchSettings
 from assets.storage.vehicles import VEHICLE, rows_of_vehicle
-from pipelines.cycle.engine_map import load_engine_map
+from pipelines.core.engine_map import load_engine_map
 from pipelines.cycle.op_selection import (
     map_engine_of,
     op_selection_error,

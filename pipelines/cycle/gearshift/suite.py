@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from pipelines.core.errors import BenchDataError
 from pipelines.cycle.gearshift.calculation import calculate_gearshift
 from pipelines.cycle.gearshift.model import GearshiftOptions, GearshiftResult, GearshiftVehicle
-from pipelines.errors import BenchDataError
 
 _REQUIRED = {
     "case.txt": [

@@ -12,7 +12,7 @@ from signals import write_campaign, write_logs, write_measurement_toml
 
 from pipelines.bench import contract as bc
 from pipelines.bench.rules import RULES, fail
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 def _campaign(tmp_path: Path, **kw) -> Path:

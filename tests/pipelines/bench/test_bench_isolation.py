@@ -20,7 +20,7 @@ from signals import (
 
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.readers import read_pressure_capture
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pipelines.bench import plausibility as pb
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 VD_TOTAL = AJM.displacement_m3 * 4

@@ -30,7 +30,7 @@ from pipelines.bench.readers import (
     read_fuel_scales_log,
     read_pressure_capture,
 )
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 WRITERS = {"tdms": write_tdms, "csv": write_csv, "parquet": write_parquet}
 SMALL = CrankAngleConfig(min_cycles=4)

@@ -9,8 +9,8 @@ import pytest
 from signals import write_campaign
 
 from pipelines.bench import contract as bc
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.accuracy import uncertainty_spec
+from pipelines.core.accuracy import uncertainty_spec
+from pipelines.core.errors import BenchDataError
 
 
 def _with_table(tmp_path: Path, table: str) -> Path:

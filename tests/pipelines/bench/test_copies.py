@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pipelines.bench.copies import check_not_a_copy, original_of
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 def _measurement(folder: Path, seed: int) -> Path:

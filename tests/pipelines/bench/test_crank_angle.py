@@ -34,8 +34,8 @@ from pipelines.bench.tdc import (
     combine_tdc_estimates,
     tdc_from_motored_capture,
 )
-from pipelines.combustion.geometry import cylinder_volume_m3
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.core.geometry import cylinder_volume_m3
 
 SMALL = CrankAngleConfig(min_cycles=10)
 TDC_TOL_DEG = 0.1
@@ -351,8 +351,8 @@ def test_estimated_loss_angle_against_the_bench_engine_model() -> None:
     """The recording's own loss angle (heat-release shaping with Hohenberg's shape) against the
     synthetic bench's closed-cycle model (Woschni wall heat, its own gas properties): the peak of
     the model's trace precedes its TDC by the true loss angle."""
-    from pipelines.combustion.loss_angle import estimate_loss_angle
-    from pipelines.combustion.thermodynamics import trapped_mass_kg
+    from pipelines.bench.loss_angle import estimate_loss_angle
+    from pipelines.core.thermodynamics import trapped_mass_kg
     from pipelines.synthetic.engine_model import (
         GasExchange,
         full_cycle_grid_deg,

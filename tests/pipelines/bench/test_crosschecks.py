@@ -24,7 +24,7 @@ from test_real_pressure_data import (
 
 from pipelines.bench import crosschecks as cx
 from pipelines.combustion.metrics import analyse_cycles, fuel_energy_per_cycle_j
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 
 def test_volumetric_efficiency_by_hand() -> None:

@@ -26,7 +26,7 @@ from pipelines.bench.crank_angle import (
 )
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.combustion.injection import injection_timing
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 SMALL = CrankAngleConfig(min_cycles=4)
 # a trapezoid in crank angle: 0 -> 20 A over -12..-11 deg, flat to -4, down to 0 at -2 deg; the

@@ -37,7 +37,7 @@ from pipelines.bench.readers import (
     read_fuel_scales_log,
     read_pressure_capture,
 )
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 CSS = SHARED_DATA / "external" / "css_canedge_mdf4"
 CAN_FILE = CSS / "j1939_truck_idle_raw_can_00000001.MF4"
@@ -163,8 +163,8 @@ def test_synthetic_bench_tdms_and_mdf4_give_the_same_metrics(tmp_path: Path) -> 
     """The synthetic bench's capture (p7, DF100, seed 5) written in both forms: the same decoded
     crank-angle pressure and the same IMEP, pmax, CA50 (the analysis of the fired mean cycle)."""
     from pipelines.combustion.metrics import analyse_cycles
+    from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
     from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
-    from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
 
     one = paper_operating_points().filter(pl.col("op") == "p7")
     rows = {}

@@ -11,15 +11,15 @@ import pytest
 from signals import cycle_pressure_bar, write_campaign
 
 from pipelines.bench import contract as bc
-from pipelines.combustion.noise import (
+from pipelines.combustion.noise import combustion_noise_db
+from pipelines.core.errors import BenchDataError
+from pipelines.core.structure_attenuation import (
     ATTENUATION_CAMPAIGN,
     ATTENUATION_DEFAULT,
     ATTENUATION_NONE,
     DEFAULT_STRUCTURE_ATTENUATION,
-    combustion_noise_db,
     validate_structure_attenuation,
 )
-from pipelines.errors import BenchDataError
 
 
 def _campaign(tmp_path: Path, noise: str | None) -> Path:

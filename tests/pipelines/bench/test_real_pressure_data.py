@@ -22,7 +22,6 @@ from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.bench.tdc import ca_tdc_shift_from_motored
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import (
     analyse_cycles,
@@ -35,7 +34,8 @@ from pipelines.combustion.metrics import (
     imep_bar,
     imep_from_samples_bar,
 )
-from pipelines.combustion.thermodynamics import R_AIR_J_PER_KGK
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.thermodynamics import R_AIR_J_PER_KGK
 from pipelines.synthetic import engine_model as cm
 
 DEPCIK = SHARED_DATA / "external" / "depcik_yanmarL100V_18Nm_DME18ESR_raw.txt"
@@ -274,9 +274,9 @@ def research_set(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """Forward model (the charge composition of the analysis's default charge, Woschni) ->
     comma-separated pressure_ca.csv on a -180..540 grid at 0.25 deg with the reference off by
     1.6 deg, sensor offset and noise, fired + motored (air)."""
-    from pipelines.combustion.gas_properties import DEFAULT_LAMBDA, charge_properties
     from pipelines.combustion.heat_release import default_charge
-    from pipelines.exhaust.fuels import DIESEL
+    from pipelines.core.fuels import DIESEL
+    from pipelines.core.gas_properties import DEFAULT_LAMBDA, charge_properties
 
     motored_charge = charge_properties(DEFAULT_LAMBDA, DIESEL.h_to_c, DIESEL.o_to_c, 0.0)  # air
 

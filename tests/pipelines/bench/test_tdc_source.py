@@ -14,10 +14,10 @@ from signals import known_capture, write_campaign, write_logs, write_measurement
 from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import MeasuredTdc, read_campaign, read_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_capture
+from pipelines.bench.loss_angle import LOSS_ANGLE_METHOD
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.bench.tdc import TDC_SOURCES, TdcEstimate, campaign_tdc_reference
-from pipelines.combustion.loss_angle import LOSS_ANGLE_METHOD
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 
 TRUE_INDEX_TO_TDC_DEG = 87.3  # known_capture's default
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.geometry import (
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,

@@ -19,13 +19,13 @@ import pytest
 from shared_data import SHARED_DATA
 
 from pipelines.combustion.events import EVENT_HEAT_COLUMNS, combustion_events_deg
-from pipelines.combustion.gas_properties import charge_properties, measurement_charge
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig, fuel_burn_heat_release
 from pipelines.combustion.injection import ignition_delay, injection_timing
 from pipelines.combustion.metrics import cycle_metrics, soc_from_rate_threshold_deg
-from pipelines.combustion.thermodynamics import R_AIR_J_PER_KGK
-from pipelines.exhaust.fuels import DIESEL, blend_properties, fuel_properties
+from pipelines.core.fuels import DIESEL, blend_properties, fuel_properties
+from pipelines.core.gas_properties import charge_properties, measurement_charge
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.thermodynamics import R_AIR_J_PER_KGK
 from tests.pipelines.combustion import forward_models as fm
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import (
     METRIC_COLUMNS,
@@ -30,6 +29,7 @@ from pipelines.combustion.metrics import (
     imep_from_samples_bar,
     summarise_cycles,
 )
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.synthetic import engine_model as cm
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
@@ -284,7 +284,7 @@ def test_fuel_energy_per_cycle_and_apparent_combustion_efficiency() -> None:
 def test_fuel_energy_closure_of_a_measurement() -> None:
     """The closure of the combustion_metrics artefact: diesel at Table 6's LHV plus the gas at the
     LHV of its composition, per cylinder and cycle, and 100 Q / E_fuel."""
-    from pipelines.exhaust.fuels import DIESEL, fuel_properties
+    from pipelines.core.fuels import DIESEL, fuel_properties
 
     mix = {"propane": 0.3, "butane": 0.7}
     lpg = fuel_properties("LPG", mix).lhv_j_per_kg

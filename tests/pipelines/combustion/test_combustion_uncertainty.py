@@ -13,11 +13,6 @@ import math
 import numpy as np
 import pytest
 
-from pipelines.combustion.geometry import (
-    CylinderGeometry,
-    cylinder_volume_derivative_m3_per_deg,
-    cylinder_volume_m3,
-)
 from pipelines.combustion.metrics import imep_bar
 from pipelines.combustion.uncertainty import (
     combustion_uncertainty_columns,
@@ -25,7 +20,12 @@ from pipelines.combustion.uncertainty import (
     stretch_gain,
     tdc_standard_uncertainty_deg,
 )
-from pipelines.units import PA_PER_BAR
+from pipelines.core.geometry import (
+    CylinderGeometry,
+    cylinder_volume_derivative_m3_per_deg,
+    cylinder_volume_m3,
+)
+from pipelines.core.units import PA_PER_BAR
 
 GEOM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 PHI = np.arange(-360.0, 360.0, 0.1)

@@ -21,12 +21,12 @@ from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
 from pipelines.bench.readers import read_pressure_capture
-from pipelines.combustion.gas_properties import measurement_charge
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import analyse_cycles, fuel_energy_closure
-from pipelines.combustion.thermodynamics import R_AIR_J_PER_KGK
-from pipelines.exhaust.fuels import DIESEL, blend_properties, fuel_properties
+from pipelines.core.fuels import DIESEL, blend_properties, fuel_properties
+from pipelines.core.gas_properties import measurement_charge
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.thermodynamics import R_AIR_J_PER_KGK
 
 DEPCIK = SHARED_DATA / "external" / "depcik_yanmarL100V_18Nm_DME18ESR_raw.txt"
 YANMAR = CylinderGeometry.from_mm(86.0, 75.0, 118.0, 21.2)  # README (Depcik's HR2022.m)

@@ -11,14 +11,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipelines.combustion.gas_properties import charge_properties
-from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import HeatReleaseConfig, fuel_burn_heat_release
 from pipelines.combustion.metrics import (
     burn_points_deg,
     cycle_metrics,
     soc_from_rate_threshold_deg,
 )
+from pipelines.core.gas_properties import charge_properties
+from pipelines.core.geometry import CylinderGeometry
 from tests.pipelines.combustion import forward_models as fm
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)

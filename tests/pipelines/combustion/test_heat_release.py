@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from pipelines.combustion.gas_properties import charge_properties
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.combustion.heat_release import (
     HeatReleaseConfig,
     cumulative_heat_release_j,
@@ -20,6 +18,8 @@ from pipelines.combustion.heat_release import (
     window_indices,
     zero_phase_filter,
 )
+from pipelines.core.gas_properties import charge_properties
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.operating_point import double_wiebe_for_operating_point
 
@@ -60,7 +60,7 @@ def test_polytropic_cycle_at_other_gamma_follows_the_closed_form() -> None:
     n, gamma = 1.30, 1.36
     p = _polytropic_pa(AJM, PHI, n)
     r = heat_release(PHI, p, AJM, speed_rpm=2000.0, config=HeatReleaseConfig(gamma=gamma))
-    from pipelines.combustion.geometry import cylinder_volume_derivative_m3_per_deg
+    from pipelines.core.geometry import cylinder_volume_derivative_m3_per_deg
 
     expected = (gamma - n) / (gamma - 1) * p * cylinder_volume_derivative_m3_per_deg(AJM, PHI)
     assert np.max(np.abs(expected)) > 0.5

@@ -72,7 +72,7 @@ def test_peak_temperature_of_a_polytropic_cycle():
     # motored polytrope p V^1.35 = const from -180: T V^0.35 = const, peak at TDC
     p = cycle_pressure_bar(PHI, fired=False) * 1e5
     t = peak_temperature_k(PHI, p, AJM, ivc_temperature_k=320.0, ivc_deg=-140.0)
-    from pipelines.combustion.geometry import cylinder_volume_m3
+    from pipelines.core.geometry import cylinder_volume_m3
 
     v_ivc, v_tdc = cylinder_volume_m3(AJM, [-140.0, 0.0])
     assert float(t) == pytest.approx(320.0 * (v_ivc / v_tdc) ** 0.35, rel=1e-6)
@@ -82,8 +82,8 @@ def test_ringing_of_the_indicating_metrics_uses_the_analysis_t_ivc_by_hand():
     """indicating_metrics' ringing intensity from the given T_ivc (the trapped charge's, 330 K
     here, not a 303 K intake): Tmax = T_ivc max(p V) / (p_ivc V_ivc) and Eng's RI by hand from
     the per-cycle dp/dphi max and pmax; 303 K instead would read Tmax 8 % and RI 4 % low."""
-    from pipelines.combustion.geometry import cylinder_volume_m3
     from pipelines.combustion.indicating import indicating_metrics
+    from pipelines.core.geometry import cylinder_volume_m3
 
     p = np.stack([cycle_pressure_bar(PHI, fired=True) * 1e5] * 2)
     per_cycle = {

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.injection import ignition_delay
 from pipelines.combustion.metrics import cycle_metrics
+from pipelines.core.geometry import CylinderGeometry
 from pipelines.synthetic import engine_model as cm
 from pipelines.synthetic.campaign import paper_operating_points
 from pipelines.synthetic.injector import (

@@ -9,10 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from pipelines.bench.plausibility import check_ivc_temperature_k
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.bench.plausibility import IVC_TEMPERATURE_BAND_K, check_ivc_temperature_k
 from pipelines.combustion.trapped_mass import (
-    IVC_TEMPERATURE_BAND_K,
     SOURCE_AIR_FLOW,
     SOURCE_ASSUMED_T_IVC,
     SOURCE_CONFIGURED_T_IVC,
@@ -22,7 +20,8 @@ from pipelines.combustion.trapped_mass import (
     trapped_charge_from_air_flow,
     trapped_charge_from_temperature,
 )
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 

@@ -91,7 +91,7 @@ def test_whole_cycle_truth_by_hand_on_a_toy_map() -> None:
     """Idle at the map's zero-torque rate, overrun at nothing, powered at the map's rate."""
     import numpy as np
 
-    from pipelines.cycle.engine_map import EngineMap
+    from pipelines.core.engine_map import EngineMap
     from pipelines.cycle.op_selection import whole_cycle_mass_g
 
     speed = np.array([500.0, 3000.0])

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pipelines.core.errors import ConfigError
 from pipelines.cycle.wltc import (
     WLTC_DISTANCE_KM,
     acceleration_mps2,
@@ -17,7 +18,6 @@ from pipelines.cycle.wltc import (
     with_driven_speed,
     wltc_class,
 )
-from pipelines.errors import ConfigError
 
 # pipelines/data/README.md: per-phase distance [km] and v_max [km/h] (independent check table).
 README_PHASES = {

@@ -11,6 +11,7 @@ import polars as pl
 import pytest
 from shared_data import SHARED_DATA
 
+from pipelines.core.errors import BenchDataError
 from pipelines.cycle.downscaling import DOWNSCALING_PARAMETERS, round_half_up
 from pipelines.cycle.gearshift.model import GearshiftResult
 from pipelines.cycle.gearshift.suite import (
@@ -21,7 +22,6 @@ from pipelines.cycle.gearshift.suite import (
     read_table,
     run_case,
 )
-from pipelines.errors import BenchDataError
 
 SUITE = SHARED_DATA / "gearshift_reference"
 pytestmark = pytest.mark.skipif(not SUITE.is_dir(), reason="verification suite not available")

@@ -11,7 +11,7 @@ import polars as pl
 import pytest
 from shared_data import SHARED_DATA
 
-from pipelines.cycle.engine_map import (
+from pipelines.core.engine_map import (
     SPECIES,
     EngineMap,
     ReferenceEngine,
@@ -196,8 +196,8 @@ def test_bundled_map_is_the_forward_model_and_conserves_carbon() -> None:
     """Bundled nodes equal the forward model (printed to 9 decimals); between nodes the bilinear
     interpolation is within 1 % of a direct solve; CO2 + CO carry the fuel's carbon to within
     the HC (not tabulated), i.e. 97-100 %."""
+    from pipelines.core.fuels import DIESEL
     from pipelines.exhaust.emissions import M_CO2_G_PER_MOL, M_CO_G_PER_MOL
-    from pipelines.exhaust.fuels import DIESEL
     from pipelines.synthetic.engine_map import engine_map_g_per_s, engine_map_point_g_per_s
 
     emap = load_engine_map()

@@ -11,6 +11,7 @@ import numpy as np
 import polars as pl
 import pytest
 
+from pipelines.core.errors import ConfigError
 from pipelines.cycle.dynamics import engine_speed_rpm
 from pipelines.cycle.vehicle import (
     CoastdownRoadLoad,
@@ -20,7 +21,6 @@ from pipelines.cycle.vehicle import (
     parse_vehicle,
     to_gearshift_vehicle,
 )
-from pipelines.errors import ConfigError
 
 
 def bundled_doc() -> dict[str, Any]:

@@ -10,8 +10,8 @@ from typing import Any
 
 import pytest
 
+from pipelines.core.errors import ConfigError
 from pipelines.cycle.vehicle import default_vehicle_path, load_vehicle, parse_vehicle
-from pipelines.errors import ConfigError
 
 VEHICLES = sorted((Path(default_vehicle_path()).parent).glob("*.toml"))
 

@@ -1,12 +1,12 @@
 """Every second of the cycle counted (pipelines/exhaust/cycle_results.py), the estimate between
-the measured points and its model uncertainty (pipelines/exhaust/cycle_estimate.py), and the
+the measured points and its model uncertainty (pipelines/core/cycle_estimate.py), and the
 paper's time-share way beside it: by hand on toy cycles whose truth is known."""
 
 import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.exhaust.cycle_estimate import (
+from pipelines.core.cycle_estimate import (
     between_model_u,
     inside_hull,
     leave_one_out_errors,

@@ -16,7 +16,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.core.fuels import DIESEL, FuelProperties, blend_properties, fuel_properties
+from pipelines.core.fuels import stoichiometric_afr as afr_of
 from pipelines.exhaust.cycle_weighting import cycle_weighted_emissions
 from pipelines.exhaust.emissions import (
     M_CO2_G_PER_MOL,
@@ -38,8 +40,6 @@ from pipelines.exhaust.emissions import (
     steady_window_stats,
 )
 from pipelines.exhaust.fuel_flow import brake_power_kw
-from pipelines.exhaust.fuels import DIESEL, FuelProperties, blend_properties, fuel_properties
-from pipelines.exhaust.fuels import stoichiometric_afr as afr_of
 
 INERT_PER_O2 = 0.7905 / 0.2095  # N2 + Ar per O2 in dry air (20.95 % O2 by volume)
 

@@ -7,7 +7,7 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 from pipelines.exhaust import plausibility as ep
 
 

@@ -14,21 +14,21 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.accuracy import Accuracy, AnalyzerAccuracy, UncertaintySpec, uncertainty_spec
-from pipelines.exhaust.emissions import measurement_emissions
-from pipelines.exhaust.fuel_flow import (
-    fuel_flows_from_log,
-    mass_flow_from_scale,
-    substitution_ratio_pct,
-)
-from pipelines.exhaust.fuels import DIESEL, fuel_properties
-from pipelines.exhaust.gum import (
+from pipelines.core.accuracy import Accuracy, AnalyzerAccuracy, UncertaintySpec, uncertainty_spec
+from pipelines.core.errors import BenchDataError
+from pipelines.core.fuels import DIESEL, fuel_properties
+from pipelines.core.gum import (
     difference_uncertainty,
     limit_to_standard,
     monte_carlo,
     propagate,
     weighted_sum_uncertainty,
+)
+from pipelines.exhaust.emissions import measurement_emissions
+from pipelines.exhaust.fuel_flow import (
+    fuel_flows_from_log,
+    mass_flow_from_scale,
+    substitution_ratio_pct,
 )
 from pipelines.exhaust.significance import insignificant_changes
 from pipelines.exhaust.uncertainty import (

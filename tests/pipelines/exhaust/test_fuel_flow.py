@@ -12,7 +12,7 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
 from pipelines.exhaust.fuel_flow import (
     brake_power_kw,
     brake_thermal_efficiency_pct,

@@ -16,8 +16,8 @@ import pytest
 
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.readers import read_emissions_log, read_fuel_scales_log
+from pipelines.core.fuels import DIESEL, fuel_properties
 from pipelines.exhaust.emissions import fired_measurement_rows
-from pipelines.exhaust.fuels import DIESEL, fuel_properties
 from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 M_C, M_H, M_O = 12.0107, 1.00794, 15.9994

@@ -7,9 +7,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.core.fuels import fuel_properties
 from pipelines.exhaust.emissions import fired_measurement_rows
-from pipelines.exhaust.fuels import fuel_properties
 
 T = np.arange(91.0)
 _NOISE = np.random.default_rng(3).normal(0.0, 1.0, T.size)  # a live analyzer (not flat)

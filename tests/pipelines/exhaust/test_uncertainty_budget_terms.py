@@ -23,10 +23,10 @@ from signals import write_campaign
 
 from pipelines.bench import contract as bc
 from pipelines.combustion.uncertainty import combustion_uncertainty_columns, shift_tdc
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.accuracy import Accuracy, UncertaintySpec, uncertainty_spec
+from pipelines.core.accuracy import Accuracy, UncertaintySpec, uncertainty_spec
+from pipelines.core.errors import BenchDataError
+from pipelines.core.gum import limit_to_standard, one_sided_contribution
 from pipelines.exhaust.fuel_flow import fuel_flows_from_log, substitution_ratio_pct
-from pipelines.exhaust.gum import limit_to_standard, one_sided_contribution
 from pipelines.exhaust.uncertainty import (
     emissions_uncertainty_columns,
     sr_heating_value_uncertainty,

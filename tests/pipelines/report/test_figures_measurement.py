@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.report.figures_measurement import (
     HEIGHT_PX,
     LEFT_PANEL,

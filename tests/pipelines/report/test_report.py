@@ -14,8 +14,8 @@ import polars as pl
 import pytest
 
 from assets.storage.files import write_files_atomic
-from pipelines.exhaust.fuels import fuel_properties_table
-from pipelines.ordering import fuel_order
+from pipelines.core.fuels import fuel_properties_table
+from pipelines.core.ordering import fuel_order
 from pipelines.report.content import campaign_report_blocks
 from pipelines.report.document import FigureRef, Table
 from pipelines.report.figure_style import STYLE

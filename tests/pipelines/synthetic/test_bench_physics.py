@@ -15,7 +15,7 @@ import grimp
 import numpy as np
 import pytest
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from pipelines.synthetic import thermo as th
 from pipelines.synthetic.bench_fuels import bench_fuel
 from pipelines.synthetic.cylinder import (
@@ -37,9 +37,9 @@ REPO = Path(__file__).resolve().parents[3]
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 19.5)
 LPG = bench_fuel("lpg")
 ANALYSIS = (
-    "pipelines.combustion.gas_properties",
-    "pipelines.combustion.thermodynamics",
-    "pipelines.combustion.friction",
+    "pipelines.core.gas_properties",
+    "pipelines.core.thermodynamics",
+    "pipelines.core.friction",
     "pipelines.combustion.heat_release",
     "pipelines.combustion.metrics",
     "pipelines.combustion._kernels",
@@ -52,12 +52,14 @@ def test_the_bench_imports_nothing_of_the_analysis() -> None:
     config.read(REPO / ".importlinter")
     contract = config["importlinter:contract:bench-independent"]
     forbidden = contract["forbidden_modules"].split()
-    assert contract["type"] == "forbidden" and set(ANALYSIS) <= set(forbidden)
+    assert contract["type"] == "forbidden"
+    covered = {m for m in ANALYSIS if any(m == f or m.startswith(f + ".") for f in forbidden)}
+    assert covered == set(ANALYSIS)
     graph = grimp.build_graph("pipelines", cache_dir=None)
     for module in forbidden:
         assert not graph.chain_exists("pipelines.synthetic", module, as_packages=True), module
-    # the check can fail: the analysis's bench reduction does import them
-    assert graph.chain_exists("pipelines.bench", "pipelines.combustion.heat_release", True)
+    # the check can fail: the analysis of a measurement does import them
+    assert graph.chain_exists("pipelines.measurement", "pipelines.combustion.heat_release", True)
 
 
 def _cantera_mixture(y: dict[str, float]) -> ct.Solution:

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipelines.combustion.geometry import (
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,
 )
-from pipelines.combustion.thermodynamics import (
+from pipelines.core.thermodynamics import (
     combustion_chamber_area_m2,
     mean_piston_speed_m_per_s,
     ratio_of_specific_heats_brunt,

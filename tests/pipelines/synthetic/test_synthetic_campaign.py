@@ -15,8 +15,8 @@ import pytest
 from nptdms import TdmsFile
 
 from pipelines.bench.contract import read_campaign, read_measurement
+from pipelines.core.fuels import DIESEL, fuel_properties
 from pipelines.exhaust.emissions import exhaust_flow_from_air, lambda_brettschneider
-from pipelines.exhaust.fuels import DIESEL, fuel_properties
 from pipelines.synthetic.campaign import (
     TEMPLATE_PATH,
     paper_operating_points,
@@ -199,7 +199,7 @@ def test_emissions_close_the_carbon_balance_and_lambda(campaign: Path, truth: di
         assert em.columns[:5] == ["time_s", "nox_ppm", "co_ppm", "co2_pct", "o2_pct"]
         mean = {c: float(em[c].mean()) for c in em.columns}
         m_d, m_g = t["diesel_g_per_s"], t["gas_g_per_s"]
-        from pipelines.exhaust.fuels import blend_properties
+        from pipelines.core.fuels import blend_properties
 
         blend = blend_properties(m_d, m_g, DIESEL, lpg if m_g > 0 else None)
         n_c_in = (m_d + m_g) * blend.carbon_mass_fraction / 12.0107

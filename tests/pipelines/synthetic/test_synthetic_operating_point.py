@@ -5,16 +5,16 @@ from __future__ import annotations
 
 import pytest
 
-from pipelines.exhaust.fuels import DIESEL
+from pipelines.core.fuels import DIESEL
 from pipelines.synthetic.operating_point import dry_exhaust_composition
 
 
 def test_dry_exhaust_at_stoichiometry_is_the_textbook_co2_max() -> None:
     """CH_a burnt with exactly stoichiometric dry air: O2 = 0 and CO2_max = 1 / (1 + (a/4 + 1)
-    x 0.7905/0.2095) (dry); here with the AFR of pipelines.exhaust.fuels (independent atom balance)."""
+    x 0.7905/0.2095) (dry); here with the AFR of pipelines.core.fuels (independent atom balance)."""
     import dataclasses
 
-    from pipelines.exhaust.fuels import M_C_G_PER_MOL, M_H_G_PER_MOL, stoichiometric_afr
+    from pipelines.core.fuels import M_C_G_PER_MOL, M_H_G_PER_MOL, stoichiometric_afr
 
     # pure CH_1.8 (40 CFR 1065's w_C = 0.869 is that rounded)
     w_c = M_C_G_PER_MOL / (M_C_G_PER_MOL + DIESEL.h_to_c * M_H_G_PER_MOL)

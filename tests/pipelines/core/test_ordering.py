@@ -1,6 +1,6 @@
-"""One natural ordering of OPs and fuels (pipelines/ordering.py), used by every table and legend."""
+"""One natural ordering of OPs and fuels (pipelines/core/ordering.py), used by every table and legend."""
 
-from pipelines.ordering import fuel_key, fuel_order, natural_key, op_order
+from pipelines.core.ordering import fuel_key, fuel_order, natural_key, op_order
 
 
 def test_operating_points_sort_by_their_number() -> None:

@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.units import PA_PER_BAR
+from pipelines.core.units import PA_PER_BAR
 
 if TYPE_CHECKING:
-    from pipelines.combustion.geometry import CylinderGeometry
+    from pipelines.core.geometry import CylinderGeometry
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -140,7 +140,7 @@ def compression_work_j(
 ) -> float:
     """Work done on the charge during compression, W = -integral p dV from intake BDC (-180 deg)
     to firing TDC (0 deg) [J], trapezoid rule on the given samples (Heywood Eq. 2.19)."""
-    from pipelines.combustion.geometry import cylinder_volume_m3
+    from pipelines.core.geometry import cylinder_volume_m3
 
     phi = np.asarray(crank_deg, dtype=np.float64)
     sel = (phi >= -180.0) & (phi <= 0.0)

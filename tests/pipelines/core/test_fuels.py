@@ -11,8 +11,8 @@ from __future__ import annotations
 import polars as pl
 import pytest
 
-from pipelines.errors import ConfigError
-from pipelines.exhaust.fuels import (
+from pipelines.core.errors import ConfigError
+from pipelines.core.fuels import (
     DIESEL,
     PAPER_TABLE_6,
     blend_properties,

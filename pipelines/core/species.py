@@ -10,7 +10,7 @@ of the reaction to CO2 and water vapour:
     LHV = -(n_C h_f,CO2 + n_H / 2 h_f,H2O(g) - h_f,fuel) / M_fuel,
 
 O2 and N2 having h_f = 0 (the fuel's oxygen lowers the O2 needed; its nitrogen leaves as N2).
-Molar masses are counted with the atomic masses of :mod:`pipelines.exhaust.fuels` (40 CFR
+Molar masses are counted with the atomic masses of :mod:`pipelines.core.fuels` (40 CFR
 1065.1005), the ones every atom balance of the pipeline uses.
 
 The data file is read once per process (:func:`species_data` is cached): fuel properties are

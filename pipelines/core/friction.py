@@ -11,7 +11,7 @@ FMEP plausibility gate (which allows twice it) both use them.
 
 from __future__ import annotations
 
-from pipelines.units import PA_PER_BAR
+from pipelines.core.units import PA_PER_BAR
 
 CHEN_FLYNN_A_BAR = 0.40
 CHEN_FLYNN_B = 0.005

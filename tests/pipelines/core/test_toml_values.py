@@ -1,9 +1,9 @@
-"""The shared TOML value rules (pipelines/toml_values.py) and how each caller names the file."""
+"""The shared TOML value rules (pipelines/core/toml_values.py) and how each caller names the file."""
 
 import pytest
 
-from pipelines import toml_values as tv
-from pipelines.toml_values import TomlValueError
+from pipelines.core import toml_values as tv
+from pipelines.core.toml_values import TomlValueError
 
 
 @pytest.mark.parametrize(
@@ -55,8 +55,8 @@ def test_unknown_and_missing_keys_but_documentation_is_allowed() -> None:
 
 
 def test_both_callers_name_the_file(tmp_path) -> None:
+    from pipelines.core.errors import BenchDataError, ConfigError
     from pipelines.cycle.vehicle import _number
-    from pipelines.errors import BenchDataError, ConfigError
 
     with pytest.raises(ConfigError, match=r"v\.toml: \[engine\.x\]"):
         _number({"x": -1}, "engine", "x", tmp_path / "v.toml")

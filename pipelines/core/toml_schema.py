@@ -1,5 +1,5 @@
 """TOML tables declared as pydantic models, with the rules and messages of
-:mod:`pipelines.toml_values`: a table's keys are its model's fields (a field without a default is
+:mod:`pipelines.core.toml_values`: a table's keys are its model's fields (a field without a default is
 required), documentation keys (``source``, ``notes``, ``*_source``, ``*_note``, string-valued) are
 allowed beside them, and every value is read by one of the annotated types below (``Number``,
 ``Integer``, ``Text``, ...) so that a bool is never a number, an int is a number but a float never
@@ -11,7 +11,7 @@ message may hold the placeholders :data:`KEY` (the dotted key of the value, ``[e
 and :data:`TABLE` (the table, ``[engine]``; the file name at the top level). :func:`refusal`
 turns the first error of a ``ValidationError`` into a :class:`TomlValueError` with the
 placeholders filled from the error's location, which the callers raise as their own error naming
-the file (:class:`pipelines.errors.BenchDataError` with the rule).
+the file (:class:`pipelines.core.errors.BenchDataError` with the rule).
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from typing import Annotated, Any, ClassVar, LiteralString, cast
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 from pydantic_core import ArgsKwargs, PydanticCustomError
 
-from pipelines import toml_values
-from pipelines.errors import BenchDataError
-from pipelines.toml_values import TomlValueError, is_doc_key
+from pipelines.core import toml_values
+from pipelines.core.errors import BenchDataError
+from pipelines.core.toml_values import TomlValueError, is_doc_key
 
 KEY = "{@key}"
 """Placeholder of a message: the dotted key of the value the error is about."""
@@ -39,7 +39,7 @@ def rule_error(rule: str, detail: str) -> PydanticCustomError:
 
 
 def _as_rule(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
-    """A :mod:`pipelines.toml_values` check whose :class:`TomlValueError` becomes :func:`rule_error`."""
+    """A :mod:`pipelines.core.toml_values` check whose :class:`TomlValueError` becomes :func:`rule_error`."""
 
     def run(value: Any) -> Any:
         try:
@@ -53,24 +53,24 @@ def _as_rule(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
 def number(
     *, positive: bool = False, lo: float | None = None, hi: float | None = None
 ) -> BeforeValidator:
-    """A finite number (:func:`pipelines.toml_values.number_value`)."""
+    """A finite number (:func:`pipelines.core.toml_values.number_value`)."""
     return BeforeValidator(
         _as_rule(lambda v: toml_values.number_value(v, KEY, positive=positive, lo=lo, hi=hi))
     )
 
 
 def integer(*, lo: int = 1) -> BeforeValidator:
-    """An integer of at least ``lo`` (:func:`pipelines.toml_values.integer_value`)."""
+    """An integer of at least ``lo`` (:func:`pipelines.core.toml_values.integer_value`)."""
     return BeforeValidator(_as_rule(lambda v: toml_values.integer_value(v, KEY, lo=lo)))
 
 
 def numbers(*, min_len: int = 2) -> BeforeValidator:
-    """An array of finite numbers (:func:`pipelines.toml_values.numbers_value`)."""
+    """An array of finite numbers (:func:`pipelines.core.toml_values.numbers_value`)."""
     return BeforeValidator(_as_rule(lambda v: toml_values.numbers_value(v, KEY, min_len=min_len)))
 
 
 def text() -> BeforeValidator:
-    """A non-empty string (:func:`pipelines.toml_values.string_value`)."""
+    """A non-empty string (:func:`pipelines.core.toml_values.string_value`)."""
     return BeforeValidator(_as_rule(lambda v: toml_values.string_value(v, KEY)))
 
 
@@ -93,7 +93,7 @@ def table_keys(
     message), hold every required key of ``fields`` (name -> required) and no key beside them
     and the documentation keys (which are dropped unless declared). ``unknown_keys`` is an
     own message for unknown keys (placeholders ``{unknown}`` and ``{allowed}``); the default is
-    :func:`pipelines.toml_values.check_keys`'. Values already validated (a model instance, the
+    :func:`pipelines.core.toml_values.check_keys`'. Values already validated (a model instance, the
     arguments of a constructor) pass unchanged."""
     if isinstance(data, BaseModel | ArgsKwargs):
         return data
@@ -187,7 +187,7 @@ def refusal(
     filled from its location (:func:`location_names`; ``prefix`` the location of the validated
     table in its file, when a table is validated alone).
 
-    A :class:`pipelines.errors.BenchDataError` raised by a validator (a rule checked by another
+    A :class:`pipelines.core.errors.BenchDataError` raised by a validator (a rule checked by another
     module, which names its file itself) is re-raised as it is, as is any other exception a
     validator raised (a programming error is never turned into a data error)."""
     error = exc.errors(include_url=False)[0]

@@ -7,7 +7,7 @@ Every number carries its source. Three kinds of value live here:
   stoichiometric AFR 14.6, molecular weight 96 g/mol; LPG (60 % butane, 40 % propane) LHV ~46 MJ/kg,
   AFR ~15.2, ~52.5 g/mol. They are kept verbatim in :data:`PAPER_TABLE_6`.
 - the registry: gases as mixtures of species whose atoms and formation enthalpies come from
-  Cantera's NASA data (:mod:`pipelines.exhaust.species`; LHV mass-weighted, elemental fractions,
+  Cantera's NASA data (:mod:`pipelines.core.species`; LHV mass-weighted, elemental fractions,
   molar mass, density and stoichiometric AFR by atom balance), liquids by their stated elemental
   composition and LHV (:func:`fuel_properties`, :func:`gas_properties`). Each fuel is evaluated
   once (cached), never per sample; a campaign resolves its gas once when it is read.
@@ -40,8 +40,8 @@ import numpy as np
 import numpy.typing as npt
 import polars as pl
 
-from pipelines.errors import ConfigError
-from pipelines.exhaust.species import SPECIES_FILE, lower_heating_value_j_per_mol, species_data
+from pipelines.core.errors import ConfigError
+from pipelines.core.species import SPECIES_FILE, lower_heating_value_j_per_mol, species_data
 
 # Atomic masses, g/mol (IUPAC 2007 conventional values, as in 40 CFR 1065.1005 Table 2).
 M_C_G_PER_MOL = 12.0107

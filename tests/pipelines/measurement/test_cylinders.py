@@ -17,9 +17,9 @@ import pytest
 from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.cylinder_layout import default_offsets_deg
-from pipelines.bench.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture
-from pipelines.errors import BenchDataError
+from pipelines.core.errors import BenchDataError
+from pipelines.measurement.cylinders import cylinder_metric_rows, cylinder_pressure_cycles
 from pipelines.synthetic.campaign import load_bench_template, template_geometry
 from pipelines.synthetic.cylinders import add_cylinders, mean_cycle_pressure_pa
 from pipelines.synthetic.engine_model import (

@@ -9,7 +9,7 @@ Sources:
   N2, O2, CO2, H2O and Ar are those of the GRI-Mech 3.0 thermodynamic data file ``thermo30.dat``
   (Smith, Golden, Frenklach et al., 1999), two ranges 200-1000 K and 1000-3500 K (N2: 300-5000 K).
 - Dry air: N2 78.084 %, O2 20.946 %, Ar 0.934 %, CO2 0.036 % by volume (the 20.95 % O2 of
-  :data:`pipelines.exhaust.fuels.X_O2_AIR`), molar mass 28.96 g/mol.
+  :data:`pipelines.core.fuels.X_O2_AIR`), molar mass 28.96 g/mol.
 - Burned products: complete lean combustion of CH_y O_z at lambda >= 1 (Heywood 2nd ed. §4.2,
   Eq. 4.9): per mole of fuel carbon 1 CO2 + y/2 H2O + (lambda - 1) A O2 + the air's N2, Ar and
   CO2, with A = 1 + y/4 - z/2 moles of O2 per mole of carbon; no dissociation (below about 2200 K
@@ -21,7 +21,7 @@ Sources:
   u = 0.1445 [1356.8 + (489.6 + 46.4/lambda^0.93)(T - T_0) 1e-2 + (7.768 + 3.36/lambda^0.8)
   (T - T_0)^2 1e-4 - (0.0975 + 0.0485/lambda^0.75)(T - T_0)^3 1e-6] kJ/kg, T_0 = 273.15 K.
   Used here by the forward model of the tests and as an independent check of the NASA mixture
-  (tests/pipelines/combustion/test_gas_properties.py: within 2.5 % of it for air and products).
+  (tests/pipelines/core/test_gas_properties.py: within 2.5 % of it for air and products).
 - Residual gas fraction default 3 % by mass, a typical value of a naturally aspirated or
   turbocharged diesel with little valve overlap (Heywood §6.4, Fig. 6-19: 2-4 % for diesels).
 - Lambda default 2.0 where neither the flows nor the exhaust analysis give one (a part-load
@@ -40,7 +40,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.exhaust.fuels import ATOMIC_MASS_G_PER_MOL, FuelProperties
+from pipelines.core.fuels import ATOMIC_MASS_G_PER_MOL, FuelProperties
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -224,11 +224,11 @@ def mass_mix(a: GasMixture, b: GasMixture, mass_fraction_b: float) -> GasMixture
 def gas_fuel_mixture(gas: FuelProperties) -> GasMixture:
     """The premixed gas of a dual-fuel charge as a :class:`GasMixture`: the mole fractions of
     its species (``FuelProperties.species``, Cantera names) with the NASA 7-coefficient
-    polynomials of Cantera's ``nasa_gas.yaml`` (:func:`pipelines.exhaust.species.species_data`,
+    polynomials of Cantera's ``nasa_gas.yaml`` (:func:`pipelines.core.species.species_data`,
     NASA TP-2002-211556, both ranges meeting at 1000 K as :data:`T_MID_K`), mixed per mole as
     :func:`mixture` mixes the air's. Raises ValueError for a gas without species or with a
     species whose ranges meet elsewhere."""
-    from pipelines.exhaust.species import species_data
+    from pipelines.core.species import species_data
 
     if not gas.species:
         raise ValueError(f"gas {gas.name!r} has no species: its caloric data are not known")
@@ -450,13 +450,13 @@ def measurement_charge(
 ) -> tuple[ChargeProperties, str]:
     """The charge of one measurement and the source of its lambda
     (:func:`lambda_for_measurement`): the fuel burned is the blend of the measured diesel and
-    gas flows (:func:`pipelines.exhaust.fuels.blend_properties`, H/C and O/C by atoms), diesel
+    gas flows (:func:`pipelines.core.fuels.blend_properties`, H/C and O/C by atoms), diesel
     alone without flows or gas. The premixed gas is part of the unburned charge at its mass
     fraction of the trapped charge (:func:`premixed_fuel_mass_fraction`, from lambda and the
     flows; its caloric data :func:`gas_fuel_mixture`): propane and butane have about twice
     the c_v of air per kg, so at 1.75 % LPG by mass (a DF70 point at lambda 2) the unburned
     charge's c_v is 3 % (400 K) to 6 % (1200 K) above that of air and residual alone."""
-    from pipelines.exhaust.fuels import DIESEL, blend_properties
+    from pipelines.core.fuels import DIESEL, blend_properties
 
     lam, source = lambda_for_measurement(lambda_flow=lambda_flow, exhaust_lambda=exhaust_lambda)
     fuel = DIESEL

@@ -11,10 +11,10 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.combustion import energy_balance as eb
+from pipelines.core.fuels import fuel_properties
+from pipelines.core.species import species_data
 from pipelines.exhaust.emissions import M_CO_G_PER_MOL, M_HC_C1_G_PER_MOL, WATER_GAS_K
-from pipelines.exhaust.fuels import fuel_properties
-from pipelines.exhaust.species import species_data
+from pipelines.measurement import energy_balance as eb
 
 
 def _h_f(name: str) -> float:

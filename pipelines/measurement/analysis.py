@@ -34,17 +34,6 @@ from pipelines.bench.plausibility import (
     check_ivc_temperature_k,
 )
 from pipelines.bench.rules import fail
-from pipelines.combustion.energy_balance import (
-    ENERGY_BALANCE_COLUMNS,
-    energy_balance_j,
-    exhaust_combustion_efficiency,
-)
-from pipelines.combustion.gas_properties import (
-    DEFAULT_RESIDUAL_FRACTION,
-    ChargeProperties,
-    measurement_charge,
-)
-from pipelines.combustion.geometry import cylinder_volume_derivative_m3_per_deg
 from pipelines.combustion.heat_release import (
     HeatReleaseConfig,
     fuel_burn_heat_release,
@@ -61,7 +50,6 @@ from pipelines.combustion.metrics import (
     fmep_bar,
     fuel_energy_closure,
 )
-from pipelines.combustion.thermodynamics import compression_work_j
 from pipelines.combustion.trapped_mass import (
     SOURCE_AIR_FLOW,
     TrappedCharge,
@@ -72,9 +60,21 @@ from pipelines.combustion.uncertainty import (
     mean_cycle_uncertainty_columns,
     tdc_standard_uncertainty_deg,
 )
-from pipelines.exhaust.accuracy import UncertaintySpec
-from pipelines.exhaust.fuels import DIESEL, blend_properties
-from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
+from pipelines.core.accuracy import UncertaintySpec
+from pipelines.core.fuels import DIESEL, blend_properties
+from pipelines.core.gas_properties import (
+    DEFAULT_RESIDUAL_FRACTION,
+    ChargeProperties,
+    measurement_charge,
+)
+from pipelines.core.geometry import cylinder_volume_derivative_m3_per_deg
+from pipelines.core.thermodynamics import compression_work_j
+from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
+from pipelines.measurement.energy_balance import (
+    ENERGY_BALANCE_COLUMNS,
+    energy_balance_j,
+    exhaust_combustion_efficiency,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,7 +101,7 @@ class ExhaustInputs:
     co_ppm: float | None = None
     co2_pct: float | None = None
     """The exhaust's CO and HC mass rates and the dry CO and CO2 (the exhaust's combustion
-    efficiency, :mod:`pipelines.combustion.energy_balance`)."""
+    efficiency, :mod:`pipelines.measurement.energy_balance`)."""
 
 
 def _first(frame: pl.DataFrame | Mapping[str, Any] | None, col: str) -> float | None:
@@ -159,7 +159,7 @@ def egr_pct(exhaust: ExhaustInputs, measurement: Measurement) -> float:
 def analysis_charge(
     campaign: Campaign, measurement: Measurement, exhaust: ExhaustInputs
 ) -> tuple[ChargeProperties, str]:
-    """The measurement's charge (pipelines.combustion.gas_properties.measurement_charge): lambda
+    """The measurement's charge (pipelines.core.gas_properties.measurement_charge): lambda
     from the exhaust stage's ``lambda_flow`` (air flow logged) or Brettschneider lambda, the
     blend of the measured fuel flows; the burned gas of the unburned charge the residual
     (``DEFAULT_RESIDUAL_FRACTION``) plus the logged EGR (``egr_pct``); defaults for motored rows
@@ -477,7 +477,7 @@ def _energy_balance(
     row: Mapping[str, Any],
 ) -> dict[str, float | str]:
     """The energy columns of a fired measurement with the scales' fuel energy
-    (:mod:`pipelines.combustion.energy_balance`): the apparent combustion efficiency of the
+    (:mod:`pipelines.measurement.energy_balance`): the apparent combustion efficiency of the
     fuel burn, the exhaust's (Heywood Eq. 4.69) and the energy balance per cylinder and cycle,
     the wall heat and the closed part's work those of the fuel burn of the mean cycle."""
     energy = float(row["fuel_energy_per_cycle_j"])

@@ -1,10 +1,10 @@
 """What a campaign states about its instruments: the ``[uncertainty]`` table of campaign.toml
 (docs/bench_data.md) with the defaults of the GUM budgets (docs/method.md §11), declared as the
-schema of the table itself (:mod:`pipelines.toml_schema`).
+schema of the table itself (:mod:`pipelines.core.toml_schema`).
 
 Each instrument's accuracy is a gain term, +-max(% of reading, % of full scale), and an offset
 term ``absolute`` in its own unit (a load cell's zero, an analyzer's intercept), the two independent
-(:func:`pipelines.exhaust.gum.limit_to_standard`).
+(:func:`pipelines.core.gum.limit_to_standard`).
 
 Defaults (``[uncertainty]`` in campaign.toml overrides each):
 - scales: gain (calibration) limit 0.5 % of reading (40 CFR 1065.320(c): calibration references
@@ -26,11 +26,11 @@ Defaults (``[uncertainty]`` in campaign.toml overrides each):
   paper's "approximately 42.91 MJ/kg" for a batch not analysed, handbook diesel LHVs lying
   about 1 % either side (42.5 MJ/kg, Heywood 1988 App. D; 43.1 MJ/kg, JEC Well-to-Wheels v5);
   the gas LHV +-0.5 % (rectangular, u = 0.29 %): computed from the stated composition
-  (:mod:`pipelines.exhaust.fuels`), 0.5 % being a propane mass fraction off by 0.38 between
+  (:mod:`pipelines.core.fuels`), 0.5 % being a propane mass fraction off by 0.38 between
   the components' 46.35 and 45.75 MJ/kg;
 - the SR set point (the EGCU's energy share against campaign.toml's nominal): standard
   uncertainty 2 / sqrt(3) %-points, the project's SR tolerance band
-  (:data:`pipelines.exhaust.fuel_flow.SR_TOLERANCE_PCT`) read as a rectangular limit.
+  (:data:`SR_TOLERANCE_PCT`) read as a rectangular limit.
 
 Rules of the table (each refusal names the key): every key optional, a misspelt key
 ``unknown-key``, a value that is not a number >= 0 ``invalid-value`` (as is a sub-table that is
@@ -55,11 +55,14 @@ from pydantic import (
 )
 from pydantic.dataclasses import dataclass
 
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.fuel_flow import SR_TOLERANCE_PCT
-from pipelines.exhaust.gum import SQRT3, limit_to_standard
-from pipelines.toml_schema import KEY, TABLE, refusal, rule_error, table_keys
-from pipelines.toml_values import is_doc_key
+from pipelines.core.errors import BenchDataError
+from pipelines.core.gum import SQRT3, limit_to_standard
+from pipelines.core.toml_schema import KEY, TABLE, refusal, rule_error, table_keys
+from pipelines.core.toml_values import is_doc_key
+
+SR_TOLERANCE_PCT = 2.0
+"""Default band for |SR measured - SR nominal|, percentage points of energy share (assumed: the
+EGCU calibration holds the energy share to about +-2 points; not from the paper)."""
 
 ANALYZER_CHANNELS = ("nox_ppm", "co_ppm", "co2_pct", "o2_pct", "hc_ppm")
 
@@ -103,7 +106,7 @@ class Accuracy:
         return table_keys(data, fields, not_a_table=_NOT_A_TABLE, unknown_keys=_UNKNOWN_KEYS)
 
     def standard(self, value: float) -> float:
-        """Standard uncertainty at ``value`` (:func:`pipelines.exhaust.gum.limit_to_standard`)."""
+        """Standard uncertainty at ``value`` (:func:`pipelines.core.gum.limit_to_standard`)."""
         return float(
             limit_to_standard(
                 value, self.pct_of_reading, self.pct_of_full_scale, self.full_scale, self.absolute

@@ -25,10 +25,10 @@ from pipelines.bench.cycles import (
 )
 from pipelines.bench.encoder import decode_encoder
 from pipelines.bench.readers import FloatArray, TimeDomainCapture
-from pipelines.combustion.gas_properties import ChargeProperties
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import analyse_cycles
-from pipelines.units import PA_PER_BAR, ZERO_CELSIUS_K
+from pipelines.core.gas_properties import ChargeProperties
+from pipelines.core.units import PA_PER_BAR, ZERO_CELSIUS_K
 
 
 def cylinder_pressures_bar(

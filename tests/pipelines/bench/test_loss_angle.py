@@ -1,4 +1,4 @@
-"""The thermodynamic loss angle estimated from a motored trace (pipelines.combustion.loss_angle)
+"""The thermodynamic loss angle estimated from a motored trace (pipelines.bench.loss_angle)
 against truths it shares no assumption with: the two forward models of forward_models.py (Justi's
 caloric law with Hohenberg's wall heat at 450 K; Shomate species with Woschni's), whose TDC is 0
 by construction and whose peak precedes it by the true loss angle; and, as a plausibility check,
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from shared_data import SHARED_DATA
 
-from pipelines.combustion.geometry import CylinderGeometry, cylinder_volume_m3
-from pipelines.combustion.loss_angle import _peak_deg, estimate_loss_angle
+from pipelines.bench.loss_angle import _peak_deg, estimate_loss_angle
+from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
 from tests.pipelines.combustion import forward_models as fm
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)

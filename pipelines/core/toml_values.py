@@ -4,8 +4,8 @@ non-empty string", "an array of numbers", "a table" and "no unknown keys".
 
 Each reader raises :class:`TomlValueError` with the dotted key, a stable rule id (``missing-key``,
 ``wrong-type``, ``invalid-value``, ``unknown-key``) and a message that says what was found; the
-callers turn it into their own error naming the file (:class:`pipelines.errors.BenchDataError` with
-the rule, :class:`pipelines.errors.ConfigError` with the key).
+callers turn it into their own error naming the file (:class:`pipelines.core.errors.BenchDataError` with
+the rule, :class:`pipelines.core.errors.ConfigError` with the key).
 """
 
 from __future__ import annotations

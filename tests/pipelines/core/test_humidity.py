@@ -1,4 +1,4 @@
-"""NOx intake-humidity correction (pipelines/exhaust/humidity.py): 40 CFR 1065.670 against ISO
+"""NOx intake-humidity correction (pipelines/core/humidity.py): 40 CFR 1065.670 against ISO
 8178-1's diesel k_h, and its use in the emissions row and campaign.toml."""
 
 from pathlib import Path
@@ -9,14 +9,14 @@ import pytest
 from signals import write_campaign
 
 from pipelines.bench import contract as bc
-from pipelines.errors import BenchDataError
-from pipelines.exhaust.emissions import measurement_emissions
-from pipelines.exhaust.fuels import DIESEL
-from pipelines.exhaust.humidity import (
+from pipelines.core.errors import BenchDataError
+from pipelines.core.fuels import DIESEL
+from pipelines.core.humidity import (
     NO_HUMIDITY,
     h2o_mol_per_mol_from_g_per_kg_dry_air,
     nox_humidity_correction_factor,
 )
+from pipelines.exhaust.emissions import measurement_emissions
 
 
 def _iso8178_khd(humidity_g_per_kg: np.ndarray) -> np.ndarray:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from pipelines.errors import ConfigError
-from pipelines.exhaust.fuels import (
+from pipelines.core.errors import ConfigError
+from pipelines.core.fuels import (
     DIESEL,
     REGISTRY_PATH,
     blend_properties,
@@ -152,7 +152,7 @@ def test_co2_gate_lets_a_hydrogen_blend_through() -> None:
     import numpy as np
     import polars as pl
 
-    from pipelines.errors import BenchDataError
+    from pipelines.core.errors import BenchDataError
     from pipelines.exhaust.plausibility import check_analyzer_concentrations
 
     h2 = fuel_properties("hydrogen")

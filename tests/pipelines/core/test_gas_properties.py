@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipelines.combustion import gas_properties as gp
+from pipelines.core import gas_properties as gp
 
 T = np.array([300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0])
 
@@ -76,7 +76,7 @@ def test_lambda_precedence_flows_then_exhaust_then_default() -> None:
 
 
 def test_measurement_charge_burns_the_blend_of_the_measured_flows() -> None:
-    from pipelines.exhaust.fuels import DIESEL, blend_properties, fuel_properties
+    from pipelines.core.fuels import DIESEL, blend_properties, fuel_properties
 
     ch, src = gp.measurement_charge(
         lambda_flow=float("nan"), exhaust_lambda=2.4, diesel_g_per_s=0.3, gas_g_per_s=0.1,
@@ -97,7 +97,7 @@ def test_the_premixed_gas_is_in_the_unburned_charge_as_cantera_mixes_it() -> Non
     species differ by that much); without the gas c_v is 3-7 % lower, which the test sees."""
     import cantera as ct
 
-    from pipelines.exhaust.fuels import DIESEL, blend_properties, fuel_properties
+    from pipelines.core.fuels import DIESEL, blend_properties, fuel_properties
 
     lpg = fuel_properties("LPG")
     diesel_g, gas_g, lam = 0.20, 0.25, 2.0

@@ -19,13 +19,13 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import savgol_filter
 
-from pipelines.combustion.gas_properties import air
-from pipelines.combustion.geometry import (
+from pipelines.core.gas_properties import air
+from pipelines.core.geometry import (
     CylinderGeometry,
     cylinder_volume_derivative_m3_per_deg,
     cylinder_volume_m3,
 )
-from pipelines.combustion.thermodynamics import (
+from pipelines.core.thermodynamics import (
     combustion_chamber_area_m2,
     hohenberg_heat_transfer_coefficient_w_per_m2k,
     mean_piston_speed_m_per_s,

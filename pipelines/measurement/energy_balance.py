@@ -10,7 +10,7 @@ energy goes, per cylinder and cycle.
 
   (the mass fractions x_i of the exhaust times the exhaust flow m_a + m_f are the mass rates),
   i = CO, H2 and the unburned hydrocarbons. Heating values: CO and H2 from the formation
-  enthalpies of Cantera's ``nasa_gas.yaml`` (:func:`pipelines.exhaust.species.lower_heating_value_j_per_mol`:
+  enthalpies of Cantera's ``nasa_gas.yaml`` (:func:`pipelines.core.species.lower_heating_value_j_per_mol`:
   283.0 kJ/mol CO = 10.10 MJ/kg, 241.8 kJ/mol H2 = 119.9 MJ/kg, the 10.1 and 120 MJ/kg
   Heywood uses with Eq. 4.69); the hydrocarbons (an FID's ppm C1, the exhaust stage's ``hc_g_per_h`` as
   CH1.85) at the heating value of the burned blend per mole of carbon, LHV_blend / (w_C / M_C)
@@ -56,9 +56,9 @@ from collections.abc import Mapping
 import numpy as np
 import numpy.typing as npt
 
+from pipelines.core.fuels import FuelProperties
+from pipelines.core.species import lower_heating_value_j_per_mol
 from pipelines.exhaust.emissions import M_CO_G_PER_MOL, M_HC_C1_G_PER_MOL, WATER_GAS_K
-from pipelines.exhaust.fuels import FuelProperties
-from pipelines.exhaust.species import lower_heating_value_j_per_mol
 
 FloatArray = npt.NDArray[np.float64]
 
