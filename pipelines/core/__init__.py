@@ -23,5 +23,7 @@
 - ``gum``: the GUM tools (propagation, sensitivity coefficients, Monte Carlo, budgets);
 - ``accuracy``: the instruments' accuracy and the ``[uncertainty]`` table of ``campaign.toml``;
 - ``structure_attenuation``: the combustion-noise meter's structure-attenuation table
-  (``campaign.toml [noise]``), checked.
+  (``campaign.toml [noise]``), checked;
+- ``helper_processes``: the pipe and the feeding loop of helper processes (``python -m``) that
+  the synthetic bench and the report's figures run tasks on.
 """

@@ -24,11 +24,8 @@ import importlib
 import importlib.metadata
 import importlib.util
 import io
-import os
 import pickle
-import struct
 import subprocess
-import sys
 import threading
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
@@ -38,6 +35,8 @@ from typing import Any
 
 import numpy as np
 import polars as pl
+
+from pipelines.core.helper_processes import feed_helper, receive, send, serve
 
 CACHE_FORMAT = "cyclebench-figure-key/1"
 """Changes when the key's recipe changes (every figure then redraws once)."""
@@ -158,22 +157,7 @@ def _render_with_style(
     return {k: (bytes(v), dict(getattr(v, "formats", {}))) for k, v in spec.render().items()}
 
 
-def _send(stream: Any, obj: object) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(struct.pack(">Q", len(data)))
-    stream.write(data)
-    stream.flush()
-
-
-def _receive(stream: Any) -> Any:
-    head = stream.read(8)
-    if len(head) < 8:
-        raise EOFError("figure helper closed its pipe")
-    (size,) = struct.unpack(">Q", head)
-    data = stream.read(size)
-    if len(data) < size:
-        raise EOFError("figure helper closed its pipe")
-    return pickle.loads(data)
+_WHO = "figure helper"
 
 
 def helper_main() -> None:
@@ -183,54 +167,15 @@ def helper_main() -> None:
     runs again in it (as multiprocessing's spawn would)."""
     for name in FIGURE_MODULES:  # the imports, before the first task
         importlib.import_module(name)
-
-    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    sys.stdout = sys.stderr  # a stray print must not corrupt the pipe
-    while (task := _receive(stdin)) is not None:
-        try:
-            answer: object = ("ok", _render_with_style(*task))
-        except Exception as exc:  # the caller draws it again and raises it there
-            answer = ("error", f"{type(exc).__name__}: {exc}")
-        _send(stdout, answer)
+    serve(_answer, _WHO)
 
 
-class _Helper(threading.Thread):
-    """Feeds one helper process from the shared queue's front until it is empty."""
-
-    def __init__(self, work: deque[int], lock: threading.Lock, run: Callable[[int], object]):
-        super().__init__(daemon=True)
-        self.work, self.lock, self.run_task = work, lock, run
-
-    def run(self) -> None:
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-        try:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "pipelines.report.figure_cache"],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                env=env,
-            )
-        except OSError:
-            return  # no helper: the caller draws everything
-        try:
-            while True:
-                with self.lock:
-                    if not self.work:
-                        break
-                    i = self.work.popleft()
-                if not self.run_task(i, proc):  # type: ignore[call-arg]
-                    break
-        finally:
-            try:
-                _send(proc.stdin, None)
-                proc.stdin.close()  # type: ignore[union-attr]
-            except (OSError, ValueError):
-                pass
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+def _answer(task: tuple[dict[str, Any], FigureSpec]) -> object:
+    """A task's figures, or its error text (the caller draws it again and raises it there)."""
+    try:
+        return ("ok", _render_with_style(*task))
+    except Exception as exc:
+        return ("error", f"{type(exc).__name__}: {exc}")
 
 
 def draw_specs(specs: Sequence[FigureSpec], workers: int = 1) -> list[dict[str, bytes]]:
@@ -248,17 +193,24 @@ def draw_specs(specs: Sequence[FigureSpec], workers: int = 1) -> list[dict[str, 
     results: list[dict[str, bytes] | None] = [None] * len(specs)
     work, lock = deque(range(len(specs))), threading.Lock()
 
-    def on_helper(i: int, proc: subprocess.Popen) -> bool:
+    def on_helper(i: int, proc: subprocess.Popen[bytes]) -> bool:
         try:
-            _send(proc.stdin, (style, specs[i]))
-            status, answer = _receive(proc.stdout)
+            send(proc.stdin, (style, specs[i]))
+            status, answer = receive(proc.stdout, _WHO)
         except (OSError, EOFError, pickle.PickleError):
             return False  # the caller draws what is left
         if status == "ok":
             results[i] = {k: RenderedFigure(png, fmts) for k, (png, fmts) in answer.items()}
         return True
 
-    threads = [_Helper(work, lock, on_helper) for _ in range(helpers)]  # type: ignore[arg-type]
+    threads = [
+        threading.Thread(
+            target=feed_helper,
+            args=("pipelines.report.figure_cache", work, lock, on_helper),
+            daemon=True,
+        )
+        for _ in range(helpers)
+    ]
     for t in threads:
         t.start()
     while True:

@@ -1,8 +1,9 @@
 """The synthetic bench's measurements on more than one core: :func:`run_tasks` runs independent
 tasks (a module-level function and its arguments, each writing one measurement's files) in the
-caller and in helper processes (``python -m pipelines.synthetic.helpers``), and returns their
-results in the tasks' order, so the campaign written is the same whichever process wrote a
-measurement (each measurement draws from its own random stream).
+caller and in helper processes (``python -m pipelines.synthetic.helpers``, the plumbing of
+:mod:`pipelines.core.helper_processes`), and returns their results in the tasks' order, so the
+campaign written is the same whichever process wrote a measurement (each measurement draws from
+its own random stream).
 
 The caller starts at once from the end of the list; each helper takes tasks from the front once
 it has started (its start, about a second of imports, would otherwise be waited for). A helper
@@ -14,15 +15,14 @@ helper that dies fails the call; when no helper can be started the caller runs e
 
 from __future__ import annotations
 
-import os
 import pickle
-import struct
 import subprocess
-import sys
 import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from pipelines.core.helper_processes import feed_helper, receive, send, serve
 
 Task = tuple[Callable[..., Any], tuple[Any, ...]]
 """A module-level function (pickled by name) and its arguments."""
@@ -31,40 +31,26 @@ MIN_TASKS_PER_HELPER = 4
 """A helper is started for at least this many tasks (fewer would not pay for its start)."""
 
 
-def _send(stream: Any, obj: object) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(struct.pack(">Q", len(data)))
-    stream.write(data)
-    stream.flush()
+_WHO = "synthetic bench helper"
 
 
-def _receive(stream: Any) -> Any:
-    head = stream.read(8)
-    if len(head) < 8:
-        raise EOFError("synthetic bench helper closed its pipe")
-    (size,) = struct.unpack(">Q", head)
-    data = stream.read(size)
-    if len(data) < size:
-        raise EOFError("synthetic bench helper closed its pipe")
-    return pickle.loads(data)
+def _answer(task: Task) -> object:
+    """A task's result, or its error (the same exception when it can be pickled)."""
+    fn, args = task
+    try:
+        return ("ok", fn(*args))
+    except Exception as exc:  # raised in the caller
+        try:
+            pickle.loads(pickle.dumps(exc))
+            return ("error", exc)
+        except Exception:
+            return ("error", RuntimeError(f"{type(exc).__name__}: {exc}"))
 
 
 def helper_main() -> None:
     """A helper process: reads tasks from stdin until ``None``, answers each with its result or
     the error text."""
-    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    sys.stdout = sys.stderr  # a stray print must not corrupt the pipe
-    while (task := _receive(stdin)) is not None:
-        fn, args = task
-        try:
-            answer: object = ("ok", fn(*args))
-        except Exception as exc:  # raised in the caller
-            try:
-                pickle.loads(pickle.dumps(exc))
-                answer = ("error", exc)
-            except Exception:
-                answer = ("error", RuntimeError(f"{type(exc).__name__}: {exc}"))
-        _send(stdout, answer)
+    serve(_answer, _WHO)
 
 
 def _helper(
@@ -76,44 +62,22 @@ def _helper(
 ) -> None:
     """Feed one helper process from the front of ``work`` until it is empty (or a task failed:
     its error in ``errors``, and the work left is cleared)."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    try:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "pipelines.synthetic.helpers"],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            env=env,
-        )
-    except OSError:
-        return  # no helper: the caller runs everything
-    try:
-        while True:
+
+    def run(i: int, proc: subprocess.Popen[bytes]) -> bool:
+        try:
+            send(proc.stdin, tasks[i])
+            status, answer = receive(proc.stdout, _WHO)
+        except (OSError, EOFError, pickle.PickleError) as exc:
+            status, answer = "error", RuntimeError(f"synthetic bench helper died: {exc}")
+        if status != "ok":
             with lock:
-                if not work:
-                    break
-                i = work.popleft()
-            try:
-                _send(proc.stdin, tasks[i])
-                status, answer = _receive(proc.stdout)
-            except (OSError, EOFError, pickle.PickleError) as exc:
-                status, answer = "error", RuntimeError(f"synthetic bench helper died: {exc}")
-            if status != "ok":
-                with lock:
-                    errors[i] = answer
-                    work.clear()  # the caller stops after its task in hand
-                break
-            results[i] = answer
-    finally:
-        try:
-            _send(proc.stdin, None)
-            proc.stdin.close()  # type: ignore[union-attr]
-        except (OSError, ValueError):
-            pass
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+                errors[i] = answer
+                work.clear()  # the caller stops after its task in hand
+            return False
+        results[i] = answer
+        return True
+
+    feed_helper("pipelines.synthetic.helpers", work, lock, run)
 
 
 def run_tasks(

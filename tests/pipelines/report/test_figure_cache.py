@@ -11,6 +11,7 @@ import numpy as np
 import polars as pl
 import pytest
 
+from pipelines.core.helper_processes import receive, send
 from pipelines.report import figure_cache
 from pipelines.report.figure_cache import FigureSpec, draw_specs, figure_key
 from pipelines.report.figure_style import STYLE, configure_figures
@@ -72,11 +73,11 @@ def test_a_helper_process_draws_the_callers_bytes() -> None:
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
     )
-    figure_cache._send(proc.stdin, (dict(STYLE), spec))
-    status, answer = figure_cache._receive(proc.stdout)
-    figure_cache._send(proc.stdin, (dict(STYLE), FigureSpec("x", BARS, (_frame(),))))
-    bad_status, bad = figure_cache._receive(proc.stdout)  # a missing argument: the error text
-    figure_cache._send(proc.stdin, None)
+    send(proc.stdin, (dict(STYLE), spec))
+    status, answer = receive(proc.stdout, "figure helper")
+    send(proc.stdin, (dict(STYLE), FigureSpec("x", BARS, (_frame(),))))
+    bad_status, bad = receive(proc.stdout, "figure helper")  # a missing argument: the error text
+    send(proc.stdin, None)
     assert proc.wait(timeout=60) == 0
     assert status == "ok"
     png, formats = answer["fig11_nox"]
