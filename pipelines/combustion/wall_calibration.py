@@ -30,14 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pipelines.combustion.gas_properties import ChargeProperties
-from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import (
     HeatReleaseConfig,
     fuel_burn_heat_release,
     grid_step_deg,
     window_indices,
 )
+from pipelines.core.gas_properties import ChargeProperties
+from pipelines.core.geometry import CylinderGeometry
 
 FloatArray = npt.NDArray[np.float64]
 

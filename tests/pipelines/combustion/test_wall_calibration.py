@@ -10,19 +10,19 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipelines.bench.measurement_analysis import (
-    WALL_HEAT_SOURCE_CONFIGURED,
-    WALL_HEAT_SOURCE_MOTORED,
-    calibrated_config,
-)
-from pipelines.combustion.gas_properties import charge_properties
-from pipelines.combustion.geometry import CylinderGeometry
 from pipelines.combustion.heat_release import HeatReleaseConfig
 from pipelines.combustion.metrics import cycle_metrics
 from pipelines.combustion.wall_calibration import (
     WallHeatCalibration,
     motored_wall_heat_scale,
     wall_heat_scale_at_speed,
+)
+from pipelines.core.gas_properties import charge_properties
+from pipelines.core.geometry import CylinderGeometry
+from pipelines.measurement.analysis import (
+    WALL_HEAT_SOURCE_CONFIGURED,
+    WALL_HEAT_SOURCE_MOTORED,
+    calibrated_config,
 )
 from tests.pipelines.combustion import forward_models as fm
 
@@ -136,7 +136,7 @@ def test_yanmar_motored_trace_is_refused_not_fitted() -> None:
     the configured scale rather than one fitted to a pressure error."""
     from shared_data import SHARED_DATA
 
-    from pipelines.combustion.loss_angle import estimate_loss_angle
+    from pipelines.bench.loss_angle import estimate_loss_angle
 
     yanmar = CylinderGeometry.from_mm(86.0, 75.0, 118.0, 21.2)
     data = np.loadtxt(SHARED_DATA / "external" / "depcik_yanmarL100V_motoring_raw.txt")
