@@ -14,6 +14,7 @@ import numpy as np
 import polars as pl
 import pytest
 
+from assets.storage.views import QUESTION_MACROS
 from pipelines.bench.config import CrankAngleConfig
 from pipelines.bench.contract import read_campaign, read_measurement
 from pipelines.bench.cylinder_layout import default_offsets_deg
@@ -214,6 +215,8 @@ def _balance(cylinder_metrics: pl.DataFrame) -> pl.DataFrame:
     with duckdb.connect(":memory:") as con:
         con.register("cylinder_metrics_frame", cylinder_metrics.to_arrow())
         con.execute("CREATE VIEW cylinder_metrics AS SELECT * FROM cylinder_metrics_frame")
+        for macro in QUESTION_MACROS:
+            con.execute(macro)
         con.execute(f"CREATE VIEW cylinder_balance AS {sql.strip().rstrip(';')}")
         return con.sql("SELECT * FROM cylinder_balance").pl()
 
