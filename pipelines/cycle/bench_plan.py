@@ -18,7 +18,19 @@ points is spent. The points, in order:
 3. ``h1, h2, ...``, role ``high_power``: greedy, each the powered second of the cycle outside
    the current hull whose addition holds the most work, among the corners of the convex hull of
    the seconds still outside (ties: the first corner); a second of the trace is a point the
-   engine reaches on the vehicle, so it lies under the full-load curve.
+   engine reaches on the vehicle, so it lies under the full-load curve;
+4. ``f1, f2, ...``, role ``fill``: once the target is reached, ``fill_points`` more (4 by
+   default, within the budget), each the powered second whose addition most lowers the model
+   variance of the cycle's sum, a^T K a of
+   :func:`pipelines.exhaust.cycle_estimate.sum_error_form` (the form of the model
+   uncertainty, for theta = 1): it depends on where the points and the seconds lie, not on any
+   rate, so the plan is made before measuring and reads no map. A greedy sequential design
+   minimising the integrated prediction variance (Sacks, Welch, Mitchell & Wynn, Statistical
+   Science 4, 1989, on designs for computer experiments); it puts points inside the large
+   triangles that hold many seconds, where the hull's corners leave the estimate between points
+   far apart (on the demo the torque between the grid OPs' 100 N m and the high-power points'
+   240 N m, where the NOx rate changes from exponential to nearly linear in load:
+   docs/operating_points.md).
 
 Greedy selection maximising coverage is the classic approximation to maximum coverage (within
 1 - 1/e of the optimum for a submodular coverage, Nemhauser, Wolsey & Fisher, Math. Programming
@@ -45,14 +57,21 @@ from scipy.spatial import ConvexHull, QhullError
 
 from pipelines.cycle.clustering import sampling_frequency_hz
 from pipelines.cycle.coverage import positive_power_kw, second_modes, seconds_per_operating_point
-from pipelines.exhaust.cycle_estimate import inside_hull, smoother_matrix
+from pipelines.exhaust.cycle_estimate import inside_hull, smoother_matrix, sum_error_form
 
 FloatArray = npt.NDArray[np.float64]
 
 DEFAULT_TARGET_WORK_PCT = 90.0
 """The share of the positive engine work the measured points must hold (cells or hull)."""
-DEFAULT_BUDGET_POINTS = 6
-"""At most this many points beyond the grid OPs (idle included)."""
+DEFAULT_BUDGET_POINTS = 10
+"""At most this many points beyond the grid OPs (idle and fill points included)."""
+DEFAULT_FILL_POINTS = 4
+"""Fill points after the target is reached, within the budget (module docstring)."""
+FILL_QUERY_STEP = 1.0 / 30.0
+FILL_CANDIDATE_STEP = 1.0 / 12.0
+"""The fill step's resolution in the normalised coordinates (each axis over the points'
+range): the seconds summed on cells of 1/30 (weights: seconds per cell), the candidates one
+second per cell of 1/12 (module docstring)."""
 PLAN_COLUMNS: tuple[str, ...] = (
     "op",
     "role",
@@ -115,14 +134,18 @@ def plan_test_points(
     *,
     target_work_pct: float = DEFAULT_TARGET_WORK_PCT,
     budget_points: int = DEFAULT_BUDGET_POINTS,
+    fill_points: int = DEFAULT_FILL_POINTS,
 ) -> pl.DataFrame:
-    """The test plan (module docstring): the grid OPs, idle, and high-power points until the
-    target or the budget; :data:`PLAN_COLUMNS`, one row per point in measurement order.
+    """The test plan (module docstring): the grid OPs, idle, high-power points until the
+    target or the budget, then ``fill_points`` fill points within the budget;
+    :data:`PLAN_COLUMNS`, one row per point in measurement order.
 
     ``trace``: the ``engine_trace`` artefact; ``grid_ops``: the ``operating_points`` one (``op,
     engine_speed_rpm, engine_torque_nm, share_pct`` and the cell bounds)."""
     if budget_points < 0:
         raise ValueError(f"budget_points must be at least 0, got {budget_points}")
+    if fill_points < 0:
+        raise ValueError(f"fill_points must be at least 0, got {fill_points}")
     if not 0.0 < target_work_pct <= 100.0:
         raise ValueError(f"target_work_pct must be in (0, 100], got {target_work_pct}")
     speed = trace["engine_speed_rpm"].cast(pl.Float64).to_numpy()
@@ -163,10 +186,49 @@ def plan_test_points(
         n_pts.append(float(speed[best]))
         t_pts.append(float(torque[best]))
         roles.append("high_power")
+    powered = np.flatnonzero((mode == "powered") & (power > 0))
+    for f in range(min(fill_points, budget_points - extra) if powered.size else 0):
+        best = _fill_point(np.asarray(n_pts), np.asarray(t_pts), speed, power, powered, mode)
+        ops.append(f"f{f + 1}")
+        n_pts.append(float(speed[best]))
+        t_pts.append(float(torque[best]))
+        roles.append("fill")
     held = [held_now(n_pts[: i + 1], t_pts[: i + 1]) for i in range(len(ops))]
     return _with_durations(
         trace, grid_ops, ops, roles, np.asarray(n_pts), np.asarray(t_pts), held, in_cell
     )
+
+
+def _fill_point(
+    n_pts: FloatArray,
+    t_pts: FloatArray,
+    speed: FloatArray,
+    power: FloatArray,
+    powered: npt.NDArray[np.intp],
+    mode: npt.NDArray[np.object_],
+) -> int:
+    """The powered second whose addition to the points most lowers the model variance form of
+    the sum over the estimated seconds (powered at their power, idle at zero; module
+    docstring, step 4)."""
+    p_pts = _power_kw(n_pts, t_pts)
+    sn, sp = float(np.ptp(n_pts)) or 1.0, float(np.ptp(p_pts)) or 1.0
+    est = (mode == "powered") | (mode == "idle")
+    q_n, q_p = speed[est], np.where(mode == "powered", power, 0.0)[est]
+    cells = np.round(np.column_stack([q_n / sn, q_p / sp]) / FILL_QUERY_STEP)
+    _, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+    weight = np.bincount(inverse.ravel()).astype(np.float64)
+    cand_cells = np.round(
+        np.column_stack([speed[powered] / sn, power[powered] / sp]) / FILL_CANDIDATE_STEP
+    )
+    _, cand_first = np.unique(cand_cells, axis=0, return_index=True)
+    cand = powered[np.sort(cand_first)]
+    forms = [
+        sum_error_form(
+            np.append(n_pts, speed[c]), np.append(p_pts, power[c]), q_n[first], q_p[first], weight
+        )
+        for c in cand
+    ]
+    return int(cand[int(np.argmin(forms))])
 
 
 def _with_durations(

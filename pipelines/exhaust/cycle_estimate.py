@@ -92,6 +92,9 @@ MIN_POINTS: dict[str, int] = {
     "bilinear": 5,
 }
 """Fewest measured points a model is fitted to (fewer: left out of the spread)."""
+LOG_SPACE_SPECIES: tuple[str, ...] = ("nox",)
+"""Species estimated in log space, exp of the estimate of ln m (module docstring): NOx, whose
+formation rate is exponential in the burned-gas temperature (Zeldovich)."""
 QUADRATIC_TREND_POINTS = 6
 """From this many points the estimate's trend is quadratic in power (module docstring)."""
 MIN_DEGREES_OF_FREEDOM = 3
@@ -288,14 +291,37 @@ def _error_form(x: FloatArray, weights: FloatArray, xq: FloatArray, wq: FloatArr
     return max(float(a @ _thin_plate(pts, pts) @ a), 0.0)
 
 
+def log_space_applies(quantity: str, rates: npt.ArrayLike) -> bool:
+    """Whether ``quantity`` (a column such as ``nox_g_per_h``) is estimated in log space
+    (module docstring): its species is one of :data:`LOG_SPACE_SPECIES` and every finite rate
+    is positive (a logarithm needs it), from two points on (one gives a trend through the
+    origin, which in log space would put 1 at zero load); else the linear estimate."""
+    r = np.asarray(rates, dtype=np.float64)
+    r = r[np.isfinite(r)]
+    return quantity.split("_")[0] in LOG_SPACE_SPECIES and r.size >= 2 and bool(np.all(r > 0.0))
+
+
+def log_space_estimate(h: FloatArray, rates: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """(m_hat, J) of the log-space estimate (module docstring): m_hat = exp(H ln r) at the
+    queries and its Jacobian J_kj = d m_hat_k / d r_j = m_hat_k H_kj / r_j, the weights of the
+    measured rates in the delta method (GUM §5.1.2, first-order Taylor series). Raises
+    ValueError on a rate that is not positive."""
+    r = np.asarray(rates, dtype=np.float64)
+    if not np.all(r > 0.0):
+        raise ValueError(f"log-space estimate needs positive rates, got {r[~(r > 0.0)]}")
+    pred = np.exp(h @ np.log(r))
+    return pred, pred[:, None] * h / r[None, :]
+
+
 def loo_scale(
     point_speed_rpm: npt.ArrayLike,
     point_power_kw: npt.ArrayLike,
     rates: npt.ArrayLike,
     model: str = ESTIMATE_MODEL,
 ) -> float:
-    """theta = mean_j e_j^2 / Q_j (module docstring), in the rates' units squared; 0 when no
-    left-out prediction has a variance."""
+    """theta = mean_j e_j^2 / Q_j (module docstring), in the rates' units squared (pass ln r
+    for the log-space estimate: then dimensionless); 0 when no left-out prediction has a
+    variance."""
     x, _ = _scaled(point_speed_rpm, point_power_kw, [], [])
     r = np.asarray(rates, dtype=np.float64)
     z = []
@@ -316,10 +342,14 @@ def loo_scaled_model_u(
     query_power_kw: npt.ArrayLike,
     model: str = ESTIMATE_MODEL,
     theta: float | None = None,
+    *,
+    log_space: bool = False,
 ) -> float:
     """u_model of E = sum over the queries of the estimated rate (module docstring):
     sqrt(nu / (nu - 2)) sqrt(theta a^T K a), theta from leave-one-out (:func:`loo_scale`)
-    unless given; the same units as ``rates``. NaN with fewer than
+    unless given; the same units as ``rates``. ``log_space``: the estimate exp(H ln r), the
+    field ln m, theta from the leave-one-out errors of ln r and each query weighted by its
+    estimated rate (the delta method, module docstring). NaN with fewer than
     :data:`MIN_DEGREES_OF_FREEDOM` degrees of freedom (:func:`model_u_degrees_of_freedom`);
     0 without a query."""
     r = np.asarray(rates, dtype=np.float64)
@@ -329,11 +359,14 @@ def loo_scaled_model_u(
     x, xq = _scaled(point_speed_rpm, point_power_kw, query_speed_rpm, query_power_kw)
     if xq.shape[0] == 0:
         return 0.0
+    field = np.log(r) if log_space else r
     if theta is None:
-        theta = loo_scale(point_speed_rpm, point_power_kw, r, model)
+        theta = loo_scale(point_speed_rpm, point_power_kw, field, model)
     xu, inverse = np.unique(xq, axis=0, return_inverse=True)  # idle seconds share one point
     wq = np.bincount(inverse.ravel(), minlength=xu.shape[0]).astype(np.float64)
     h = _smoother_scaled(x, xu, model)
+    if log_space:  # d E = sum_k m_hat_k d ln m_k: each second weighted by its estimate
+        wq = wq * np.exp(h @ field)
     t_factor = nu / (nu - 2.0)
     return float(np.sqrt(t_factor * theta * _error_form(x, h.T @ wq, xu, wq)))
 
@@ -342,3 +375,26 @@ def model_u_degrees_of_freedom(n_points: int) -> int:
     """nu = k - p: the measured points less the estimate's drift terms (module docstring)."""
     one = np.ones(1)
     return n_points - _basis(ESTIMATE_MODEL, one, one, n_points).shape[1]
+
+
+def sum_error_form(
+    point_speed_rpm: npt.ArrayLike,
+    point_power_kw: npt.ArrayLike,
+    query_speed_rpm: npt.ArrayLike,
+    query_power_kw: npt.ArrayLike,
+    query_weight: npt.ArrayLike | None = None,
+) -> float:
+    """a^T K a of the estimate's error in sum_q w_q m(x_q) (module docstring), for theta = 1:
+    the model variance of a cycle sum up to its scale, from where the points and the queries
+    lie alone (no rate), so a plan can compare candidate points before measuring
+    (:mod:`pipelines.cycle.bench_plan`). ``query_weight``: seconds per query (default 1)."""
+    x, xq = _scaled(point_speed_rpm, point_power_kw, query_speed_rpm, query_power_kw)
+    if xq.shape[0] == 0 or x.shape[0] == 0:
+        return 0.0
+    wq = (
+        np.ones(xq.shape[0])
+        if query_weight is None
+        else np.asarray(query_weight, dtype=np.float64)
+    )
+    h = _smoother_scaled(x, xq, ESTIMATE_MODEL)
+    return _error_form(x, h.T @ wq, xq, wq)

@@ -72,6 +72,8 @@ from pipelines.exhaust.cycle_estimate import (
     MIN_POINTS,
     between_model_u,
     inside_hull,
+    log_space_applies,
+    log_space_estimate,
     loo_scaled_model_u,
     model_u_degrees_of_freedom,
     smoother_matrix,
@@ -326,6 +328,16 @@ class _Estimate:
             )
         return self._h[key]
 
+    def predict(
+        self, model: str, finite: np.ndarray, r: np.ndarray, log_space: bool
+    ) -> np.ndarray:
+        """The estimated rate at every query: H r clipped at zero, or exp(H ln r) in log space
+        (:func:`pipelines.exhaust.cycle_estimate.log_space_estimate`)."""
+        h = self.smoother(model, finite)
+        if log_space:
+            return log_space_estimate(h, r[finite])[0]
+        return np.clip(h @ r[finite], 0.0, None)
+
     def summary(self) -> dict[str, object]:
         """Seconds and positive work of each part, and how much lies beyond the points."""
         p, parts = self.sec.power, self.parts
@@ -360,7 +372,8 @@ class _Estimate:
         where = {part: self.parts[part][self.estimated] for part in self.est_parts}
         if not finite.any():  # no finite rate: nothing to estimate from
             return {f"{q}_g_per_km": float("nan")}
-        pred = np.clip(self.smoother(ESTIMATE_MODEL, finite) @ r[finite], 0.0, None)
+        log_space = log_space_applies(q, r)
+        pred = self.predict(ESTIMATE_MODEL, finite, r, log_space)
         for part in self.est_parts:
             out[f"{q}_{part}_g_per_km"] = float(pred[where[part]].sum()) / d
         out[f"{q}_covered_g_per_km"] = out.get(f"{q}_covered_g_per_km", 0.0) + m_cell / d
@@ -372,10 +385,11 @@ class _Estimate:
                 r[finite],
                 self.query_speed,
                 self.query_power,
+                log_space=log_space,
             )
         else:  # too few points to learn the scale from: the candidates' spread
             per_model = {
-                model: float(np.clip(self.smoother(model, finite) @ r[finite], 0.0, None).sum())
+                model: float(self.predict(model, finite, r, log_space).sum())
                 for model in CANDIDATE_MODELS
                 if finite.sum() >= MIN_POINTS[model]
             }
@@ -393,6 +407,9 @@ class _Estimate:
             return {}
         h_rows = self.smoother(ESTIMATE_MODEL, finite)
         unclipped = h_rows @ r[finite] > 0.0
+        if log_space_applies(q, r):  # the delta method's weights d m_hat_k / d r_j
+            h_rows = log_space_estimate(h_rows, r[finite])[1]
+            unclipped = np.ones(h_rows.shape[0], dtype=bool)  # exp is never clipped
         h = np.zeros(len(self.ops))
         h[finite] = h_rows[unclipped].sum(axis=0)
         h_cov = np.zeros(len(self.ops))  # the cells' seconds when they are estimated too
