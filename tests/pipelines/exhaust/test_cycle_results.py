@@ -30,6 +30,12 @@ def _measurements(rate: float = 1.0) -> pl.DataFrame:
     )
 
 
+def _as_co(m: pl.DataFrame) -> pl.DataFrame:
+    """The toy's NOx rates as CO, for the linear estimate's figures by hand: NOx is estimated
+    in log space (pipelines/exhaust/cycle_estimate.py)."""
+    return m.rename({c: c.replace("nox", "co") for c in m.columns if "nox" in c})
+
+
 def _seconds() -> pl.DataFrame:
     """A 20 s cycle of 250 m: 5 s at p1, 3 s at p2, 4 s outside with 10 kW, 8 s of overrun
     (fuel cut-off: nothing)."""
@@ -42,16 +48,17 @@ def _seconds() -> pl.DataFrame:
 
 
 def test_g_per_km_on_a_cycle_of_known_distance() -> None:
-    out = cycle_results_by_fuel(_measurements(), _seconds(), 0.25)
+    """The linear estimate (CO; NOx is estimated in log space: test_cycle_every_second.py)."""
+    out = cycle_results_by_fuel(_as_co(_measurements()), _seconds(), 0.25)
     row = out.row(0, named=True)
     assert (row["covered_seconds"], row["uncovered_seconds_with_power"]) == (8, 4)
     assert row["seconds_without_power"] == 8
     # by hand: NOx covered = (5 s * 18 g/h + 3 s * 34 g/h) / 3600, over 0.25 km
     nox_cov = (5 * 18.0 + 3 * 34.0) / 3600
-    assert row["nox_covered_g_per_km"] == pytest.approx(nox_cov / 0.25)
+    assert row["co_covered_g_per_km"] == pytest.approx(nox_cov / 0.25)
     # the line (two points) through p1 (2 kW, 18 g/h) and p2 (6 kW, 34 g/h) gives 50 g/h at 10 kW
-    assert row["nox_uncovered_g_per_km"] == pytest.approx(4 * 50.0 / 3600 / 0.25)
-    assert row["nox_g_per_km"] == pytest.approx((nox_cov + 4 * 50.0 / 3600) / 0.25)
+    assert row["co_uncovered_g_per_km"] == pytest.approx(4 * 50.0 / 3600 / 0.25)
+    assert row["co_g_per_km"] == pytest.approx((nox_cov + 4 * 50.0 / 3600) / 0.25)
     # CO2 is a line in power too: total over the 12 powered seconds
     co2 = sum(0.1 + 0.2 * p for p in [2.0] * 5 + [6.0] * 3 + [10.0] * 4)
     assert row["co2_g_per_km"] == pytest.approx(co2 / 0.25)
@@ -63,7 +70,7 @@ def test_g_per_km_on_a_cycle_of_known_distance() -> None:
     )
     assert row["max_uncovered_power_kw"] == 10.0 and row["max_measured_power_kw"] == 6.0
     assert "interpolation" in row["uncovered_map"] and row["overrun"] == "fuel_cut"
-    assert row["nox_overrun_g_per_km"] == 0.0 and row["overrun_seconds"] == 8
+    assert row["co_overrun_g_per_km"] == 0.0 and row["overrun_seconds"] == 8
     with pytest.raises(ValueError, match="distance"):
         cycle_results_by_fuel(_measurements(), _seconds(), 0.0)
 
@@ -141,25 +148,25 @@ def test_g_per_km_uncertainty_by_hand_on_two_ops_correlated_and_not() -> None:
     u = {"p1a": 0.001, "p1b": 0.001, "p2": 0.002}  # g/s
     w = {"p1a": 10.0, "p1b": 10.0, "p2": 12.0}
     for share in (0.0, 0.6, 1.0):
-        row = cycle_results_by_fuel(_with_u(_measurements(), share), _seconds(), 0.25).row(
+        row = cycle_results_by_fuel(_as_co(_with_u(_measurements(), share)), _seconds(), 0.25).row(
             0, named=True
         )
         ua = {k: share * v for k, v in u.items()}
         ub = {k: (1 - share**2) ** 0.5 * v for k, v in u.items()}
         expected = (sum((w[k] * ua[k]) ** 2 for k in u) + sum(w[k] * ub[k] for k in u) ** 2) ** 0.5
-        assert row["u_nox_covered_g_per_km"] == pytest.approx(expected, rel=1e-12)
+        assert row["u_co_covered_g_per_km"] == pytest.approx(expected, rel=1e-12)
         # the limits: all systematic adds linearly (0.044), all random in quadrature
         if share == 0.0:
-            assert row["u_nox_covered_g_per_km"] == pytest.approx(0.044)
+            assert row["u_co_covered_g_per_km"] == pytest.approx(0.044)
         if share == 1.0:
-            assert row["u_nox_covered_g_per_km"] == pytest.approx((2e-4 + 0.024**2) ** 0.5)
+            assert row["u_co_covered_g_per_km"] == pytest.approx((2e-4 + 0.024**2) ** 0.5)
         # the total through the line in P (two points): at 10 kW the line through (2, r1) and (6, r2) is
         # 2 r2 - r1, so over 4 s: -4 r1 + 8 r2; weights (5 - 4) / 2 / 0.25 = 2 and (3 + 8) / 0.25
         w_tot = {"p1a": 2.0, "p1b": 2.0, "p2": 44.0}
         expected_tot = (
             sum((w_tot[k] * ua[k]) ** 2 for k in u) + sum(w_tot[k] * ub[k] for k in u) ** 2
         ) ** 0.5
-        assert row["u_nox_g_per_km"] == pytest.approx(expected_tot, rel=1e-12)
+        assert row["u_co_g_per_km"] == pytest.approx(expected_tot, rel=1e-12)
         # diesel: covered weights as NOx's, g/km -> l/100 km by / 10 / rho
         ud = 0.004 * (share**2 * (2 * 10**2 + 12**2) + (1 - share**2) * 32**2) ** 0.5
         assert row["u_diesel_covered_g_per_km"] == pytest.approx(ud, rel=1e-12)
