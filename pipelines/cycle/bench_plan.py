@@ -21,10 +21,14 @@ points is spent. The points, in order:
    engine reaches on the vehicle, so it lies under the full-load curve;
 4. ``f1, f2, ...``, role ``fill``: once the target is reached, ``fill_points`` more (4 by
    default, within the budget), each the powered second whose addition most lowers the model
-   variance of the cycle's sum, a^T K a of
+   variance of the cycle's sum with each second weighted by its positive work, a^T K a of
    :func:`pipelines.exhaust.cycle_estimate.sum_error_form` (the form of the model
-   uncertainty, for theta = 1): it depends on where the points and the seconds lie, not on any
-   rate, so the plan is made before measuring and reads no map. A greedy sequential design
+   uncertainty, for theta = 1). The work weighting stands for the rates before any is measured:
+   the cycle's fuel and emissions are carried by its work (a Willans line; and NOx's model
+   error, in log space, weighs each second by its rate: cycle_estimate's module docstring), so
+   a second without load hardly matters and one at 30 kW does. It depends on where the points
+   and the seconds lie and on the cycle's power, not on any rate, so the plan is made before
+   measuring and reads no map. A greedy sequential design
    minimising the integrated prediction variance (Sacks, Welch, Mitchell & Wynn, Statistical
    Science 4, 1989, on designs for computer experiments); it puts points inside the large
    triangles that hold many seconds, where the hull's corners leave the estimate between points
@@ -208,15 +212,14 @@ def _fill_point(
     mode: npt.NDArray[np.object_],
 ) -> int:
     """The powered second whose addition to the points most lowers the model variance form of
-    the sum over the estimated seconds (powered at their power, idle at zero; module
-    docstring, step 4)."""
+    the cycle's sum, each second weighted by its positive work (module docstring, step 4)."""
     p_pts = _power_kw(n_pts, t_pts)
     sn, sp = float(np.ptp(n_pts)) or 1.0, float(np.ptp(p_pts)) or 1.0
     est = (mode == "powered") | (mode == "idle")
     q_n, q_p = speed[est], np.where(mode == "powered", power, 0.0)[est]
     cells = np.round(np.column_stack([q_n / sn, q_p / sp]) / FILL_QUERY_STEP)
     _, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
-    weight = np.bincount(inverse.ravel()).astype(np.float64)
+    weight = np.bincount(inverse.ravel(), weights=q_p).astype(np.float64)  # work per cell
     cand_cells = np.round(
         np.column_stack([speed[powered] / sn, power[powered] / sp]) / FILL_CANDIDATE_STEP
     )
