@@ -1,11 +1,14 @@
 """``cyclebench plan``: the test plan for a vehicle, before any bench test.
 
-    cyclebench plan --vehicle FILE [--budget-points N] [--target-work-pct X] [--out FILE.toml]
+    cyclebench plan --vehicle FILE [--budget-points N] [--fill-points N] [--target-work-pct X]
+                    [--out FILE.toml]
 
 The vehicle's WLTC, gear shift, engine trace and grid OPs (as ``cyclebench run`` does them),
 then :func:`pipelines.cycle.bench_plan.plan_test_points`: the grid OPs p1..pN, an idle point and
 high-power points until the measured points hold ``--target-work-pct`` of the positive engine work
-(default 90) or ``--budget-points`` points are added (default 6). Prints the plan; with ``--out``
+(default 90) or ``--budget-points`` points are added (default 10), then ``--fill-points`` fill
+points where the estimate's model variance falls most (default 4, within the budget). Prints the
+plan; with ``--out``
 writes it as a campaign template (the synthetic bench's template with the plan's
 ``[[operating_points]]``), which ``cyclebench synth --template FILE.toml`` measures and a real bench
 reads the same way.
@@ -53,6 +56,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             v.engine.idle_speed_rpm,
             target_work_pct=args.target_work_pct,
             budget_points=args.budget_points,
+            fill_points=args.fill_points,
         )
     except ValueError as exc:  # an option outside its rule (--target-work-pct above 100)
         print(f"cyclebench plan: {exc}", file=sys.stderr)
@@ -81,8 +85,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--budget-points",
         type=option(Integer(0, 50)),
-        default=6,
-        help="at most this many points beyond the grid OPs, idle included (default 6)",
+        default=10,
+        help="at most this many points beyond the grid OPs, idle and fill included (default 10)",
+    )
+    p.add_argument(
+        "--fill-points",
+        type=option(Integer(0, 50)),
+        default=4,
+        help="fill points after the target, where the model variance falls most (default 4)",
     )
     p.add_argument(
         "--target-work-pct",

@@ -37,19 +37,19 @@ the thin-plate term needs more points than the drift has terms.
 
 NOx in log space (:data:`LOG_SPACE_SPECIES`, :func:`log_space_estimate`): the same smoother on
 ln m, m_hat = exp(H ln r). Thermal NO forms at a rate exponential in the burned-gas temperature
-(the extended Zeldovich mechanism, d[NO]/dt ~ T^-1/2 exp(-69090 K / T), Heywood, *Internal Combustion
-Engine Fundamentals*, McGraw-Hill 1988, §11.2, Eq. 11.8), and that temperature rises with load, so the NOx
-rate curves up with power by a factor the piecewise-linear estimate cuts across: a chord of a
-convex rate lies above it, and a trend with P^2 fitted to the high-power points bends the
-estimate between points far apart either way (on the synthetic bench -14 to +18 % over the cycle,
-docs/operating_points.md). An exponential field is a plane in ln m, which the estimate holds
-exactly; exp of a piecewise-linear ln m is piecewise exponential between the points. It is a
-smoother of ln r, not of r: its weights in the instrument uncertainty are the delta method's
-J = d m_hat / d r (GUM §5.1.2), and its model u is the error of E = sum_k exp(l_k) to first order,
-dE = sum_k m_hat_k dl_k, i.e. the same error form on ln m with each second weighted by its
-estimated rate, theta from the leave-one-out errors of ln r. CO2 and CO stay linear: CO2 follows
-the fuel, a Willans line, which log space would bend (on the bench their errors were already
-within 1.2 %).
+(the extended Zeldovich mechanism, d[NO]/dt ~ T^-1/2 exp(-69090 K / T), Heywood, *Internal
+Combustion Engine Fundamentals*, McGraw-Hill 1988, §11.2, Eq. 11.8), and that temperature rises
+with load, so the NOx rate curves up with power by a factor the piecewise-linear estimate cuts
+across: a chord of a convex rate lies above it, and a trend with P^2 fitted to the high-power
+points bends the estimate between points far apart either way (on the synthetic bench -14 to
++18 % over the cycle, docs/operating_points.md). An exponential field is a plane in ln m, which
+the estimate holds exactly; exp of a piecewise-linear ln m is piecewise exponential between the
+points. It is a smoother of ln r, not of r: its weights in the instrument uncertainty are the
+delta method's J = d m_hat / d r (GUM §5.1.2), and its model u is the error of E = sum_k
+exp(l_k) to first order, dE = sum_k m_hat_k dl_k, i.e. the same error form on ln m with each
+second weighted by its estimated rate, theta from the leave-one-out errors of ln r. CO2 and CO
+stay linear: CO2 follows the fuel, a Willans line, which log space would bend (on the bench
+their errors were already within 1.2 %).
 
 Model uncertainty of a cycle part E = sum_k m(x_k) over its estimated seconds
 (:func:`loo_scaled_model_u`): the variance of the estimate's error functional E_hat - E under
@@ -408,9 +408,7 @@ def sum_error_form(
     if xq.shape[0] == 0 or x.shape[0] == 0:
         return 0.0
     wq = (
-        np.ones(xq.shape[0])
-        if query_weight is None
-        else np.asarray(query_weight, dtype=np.float64)
+        np.ones(xq.shape[0]) if query_weight is None else np.asarray(query_weight, dtype=np.float64)
     )
     h = _smoother_scaled(x, xq, ESTIMATE_MODEL)
     return _error_form(x, h.T @ wq, xq, wq)

@@ -47,6 +47,10 @@ Uncertainty (GUM, docs/method.md §11). Two parts, each in a column of its own, 
   (:func:`pipelines.exhaust.gum.weighted_sum_uncertainty`; the weights may be negative in an
   extrapolation and the systematic sum keeps their signs). A rate without a random part stated
   is taken as all systematic. ``u_<q>_covered_g_per_km`` is the same for the covered part.
+  NOx, estimated in log space, is not linear in its rates: H is replaced by the delta method's
+  weights J_kj = d m_hat_k / d r_j
+  (:func:`pipelines.exhaust.cycle_estimate.log_space_estimate`), its first-order Taylor series
+  (GUM §5.1.2).
 - ``u_<q>_model_g_per_km``: the estimate's model uncertainty over the estimated seconds
   (covered unless ``cells="cell"``, uncovered, idle, overrun without fuel cut-off): the error
   variance of their sum under a thin-plate generalised covariance, scaled by the measured points' leave-one-out errors, with the t factor
@@ -328,9 +332,7 @@ class _Estimate:
             )
         return self._h[key]
 
-    def predict(
-        self, model: str, finite: np.ndarray, r: np.ndarray, log_space: bool
-    ) -> np.ndarray:
+    def predict(self, model: str, finite: np.ndarray, r: np.ndarray, log_space: bool) -> np.ndarray:
         """The estimated rate at every query: H r clipped at zero, or exp(H ln r) in log space
         (:func:`pipelines.exhaust.cycle_estimate.log_space_estimate`)."""
         h = self.smoother(model, finite)

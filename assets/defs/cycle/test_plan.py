@@ -9,6 +9,7 @@ from assets.resources import CyclebenchSettings
 from assets.storage.vehicles import rows_of_vehicle
 from pipelines.cycle.bench_plan import (
     DEFAULT_BUDGET_POINTS,
+    DEFAULT_FILL_POINTS,
     DEFAULT_TARGET_WORK_PCT,
     plan_test_points,
     with_sampling_frequency,
@@ -17,10 +18,13 @@ from pipelines.cycle.vehicle import load_vehicle
 
 
 class PlanConfig(dg.Config):
-    """``budget_points``: at most this many points beyond the grid OPs (idle included);
-    ``target_work_pct``: the share of the positive engine work the measured points must hold."""
+    """``budget_points``: at most this many points beyond the grid OPs (idle and fill points
+    included); ``target_work_pct``: the share of the positive engine work the measured points
+    must hold; ``fill_points``: then this many points where the estimate's model variance falls
+    most."""
 
     budget_points: int = DEFAULT_BUDGET_POINTS
+    fill_points: int = DEFAULT_FILL_POINTS
     target_work_pct: float = DEFAULT_TARGET_WORK_PCT
 
 
@@ -30,7 +34,8 @@ class PlanConfig(dg.Config):
     kinds={"polars", "parquet"},
     description="The test plan: the grid OPs p1..pN (the paper's Table 4 role), an idle point and "
     "high-power points of the cycle until the measured cells and the hull of the measured points "
-    "hold 90 % of the positive engine work; per point its cycle seconds, its weight in the "
+    "hold 90 % of the positive engine work, then fill points where the estimate's model variance "
+    "of the cycle falls most; per point its cycle seconds, its weight in the "
     "g/km estimate and its expected share of the instrument variance; keyed by the vehicle.",
 )
 def test_plan(
@@ -47,6 +52,7 @@ def test_plan(
         vehicle.engine.idle_speed_rpm,
         target_work_pct=config.target_work_pct,
         budget_points=config.budget_points,
+        fill_points=config.fill_points,
     )
     plan = with_sampling_frequency(plan, vehicle.bench.crank_resolution_deg).with_columns(
         vehicle=pl.lit(vehicle.name, dtype=pl.String)

@@ -1,5 +1,6 @@
 """The test plan (pipelines/cycle/bench_plan.py): the grid OPs kept, idle and high-power points
-added until the measured points hold 90 % of the positive work; the held work by hand."""
+added until the measured points hold 90 % of the positive work, then fill points where the
+estimate's model variance falls most; the held work by hand, the fill points by brute force."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import pytest
 
 from pipelines.cycle.bench_plan import held_work_pct, plan_test_points
 from pipelines.cycle.clustering import bench_grid_operating_points
+from pipelines.cycle.coverage import positive_power_kw, second_modes
 from pipelines.cycle.engine_trace import vehicle_engine_trace
 from pipelines.cycle.vehicle import load_vehicle
+from pipelines.exhaust.cycle_estimate import sum_error_form
 
 
 def test_held_work_by_hand() -> None:
@@ -67,3 +70,37 @@ def test_the_budget_and_the_target_bound_the_plan(demo) -> None:  # type: ignore
         plan_test_points(trace, ops, idle, budget_points=-1)
     with pytest.raises(ValueError, match="target_work_pct"):
         plan_test_points(trace, ops, idle, target_work_pct=0.0)
+
+
+def test_fill_points_lower_the_work_weighted_model_variance_most(demo) -> None:  # type: ignore[no-untyped-def]
+    """Each fill point is the second of the cycle whose addition lowers the form a^T K a of the
+    cycle's work-weighted sum most (against a brute-force draw of other powered seconds, off
+    the plan's candidate cells), the form falls with it, and the plan reads no rate: its
+    points are the same whatever was measured (no input carries a rate)."""
+    trace, ops, idle = demo
+    plan = plan_test_points(trace, ops, idle, fill_points=2)
+    assert plan["role"].to_list()[-2:] == ["fill", "fill"]
+    assert plan["op"].to_list()[-2:] == ["f1", "f2"]
+    assert plan.filter(pl.col("role") == "fill")["held_work_pct"].to_list() == pytest.approx(
+        [plan["held_work_pct"][-3]] * 2, abs=1.0
+    )  # inside the hull already: they hold no new work, they sharpen the estimate
+    speed = trace["engine_speed_rpm"].cast(pl.Float64).to_numpy()
+    mode = second_modes(trace).to_numpy()
+    power = positive_power_kw(trace)
+    est = (mode == "powered") | (mode == "idle")
+    q_n, q_p = speed[est], np.where(mode == "powered", power, 0.0)[est]
+    n_pts, p_pts = plan["engine_speed_rpm"].to_numpy(), plan["power_kw"].to_numpy()
+
+    def form(n: np.ndarray, p: np.ndarray) -> float:
+        return sum_error_form(n, p, q_n, q_p, q_p)  # every second, weighted by its work
+
+    before = form(n_pts[:-2], p_pts[:-2])
+    with_f1 = form(n_pts[:-1], p_pts[:-1])
+    assert with_f1 < before and form(n_pts, p_pts) < with_f1
+    rng = np.random.default_rng(5)
+    others = rng.choice(np.flatnonzero((mode == "powered") & (power > 0)), 15, replace=False)
+    for c in others:
+        alt = form(np.append(n_pts[:-2], speed[c]), np.append(p_pts[:-2], power[c]))
+        assert with_f1 <= alt * 1.02, c  # the cells' rounding: within 2 %
+    with pytest.raises(ValueError, match="fill_points"):
+        plan_test_points(trace, ops, idle, fill_points=-1)

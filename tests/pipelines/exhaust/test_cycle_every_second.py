@@ -79,9 +79,7 @@ def test_every_second_counted_by_hand_idle_and_fuel_cut_off() -> None:
     assert row["co_g_per_km"] == pytest.approx((covered + uncovered + idle) / d)
     assert row["interpolated_seconds"] == 4 and row["beyond_measured_seconds"] == 0
     # an engine that does not cut fuel: the overrun seconds at zero load, 25 g/h at 1500 rpm
-    no_cut = cycle_results_by_fuel(co, _seconds(), d, overrun="idle").row(
-        0, named=True
-    )
+    no_cut = cycle_results_by_fuel(co, _seconds(), d, overrun="idle").row(0, named=True)
     assert no_cut["co_overrun_g_per_km"] == pytest.approx(3 * 25.0 / 3600 / d)
     assert no_cut["co_g_per_km"] == pytest.approx(row["co_g_per_km"] + 3 * 25.0 / 3600 / d)
     with pytest.raises(ValueError, match="overrun"):
