@@ -47,6 +47,10 @@ Uncertainty (GUM, docs/method.md §11). Two parts, each in a column of its own, 
   (:func:`pipelines.core.gum.weighted_sum_uncertainty`; the weights may be negative in an
   extrapolation and the systematic sum keeps their signs). A rate without a random part stated
   is taken as all systematic. ``u_<q>_covered_g_per_km`` is the same for the covered part.
+  NOx, estimated in log space, is not linear in its rates: H is replaced by the delta method's
+  weights J_kj = d m_hat_k / d r_j
+  (:func:`pipelines.core.cycle_estimate.log_space_estimate`), its first-order Taylor series
+  (GUM §5.1.2).
 - ``u_<q>_model_g_per_km``: the estimate's model uncertainty over the estimated seconds
   (covered unless ``cells="cell"``, uncovered, idle, overrun without fuel cut-off): the error
   variance of their sum under a thin-plate generalised covariance, scaled by the measured points' leave-one-out errors, with the t factor
@@ -72,6 +76,8 @@ from pipelines.core.cycle_estimate import (
     MIN_POINTS,
     between_model_u,
     inside_hull,
+    log_space_applies,
+    log_space_estimate,
     loo_scaled_model_u,
     model_u_degrees_of_freedom,
     smoother_matrix,
@@ -326,6 +332,14 @@ class _Estimate:
             )
         return self._h[key]
 
+    def predict(self, model: str, finite: np.ndarray, r: np.ndarray, log_space: bool) -> np.ndarray:
+        """The estimated rate at every query: H r clipped at zero, or exp(H ln r) in log space
+        (:func:`pipelines.core.cycle_estimate.log_space_estimate`)."""
+        h = self.smoother(model, finite)
+        if log_space:
+            return log_space_estimate(h, r[finite])[0]
+        return np.clip(h @ r[finite], 0.0, None)
+
     def summary(self) -> dict[str, object]:
         """Seconds and positive work of each part, and how much lies beyond the points."""
         p, parts = self.sec.power, self.parts
@@ -360,7 +374,8 @@ class _Estimate:
         where = {part: self.parts[part][self.estimated] for part in self.est_parts}
         if not finite.any():  # no finite rate: nothing to estimate from
             return {f"{q}_g_per_km": float("nan")}
-        pred = np.clip(self.smoother(ESTIMATE_MODEL, finite) @ r[finite], 0.0, None)
+        log_space = log_space_applies(q, r)
+        pred = self.predict(ESTIMATE_MODEL, finite, r, log_space)
         for part in self.est_parts:
             out[f"{q}_{part}_g_per_km"] = float(pred[where[part]].sum()) / d
         out[f"{q}_covered_g_per_km"] = out.get(f"{q}_covered_g_per_km", 0.0) + m_cell / d
@@ -372,10 +387,11 @@ class _Estimate:
                 r[finite],
                 self.query_speed,
                 self.query_power,
+                log_space=log_space,
             )
         else:  # too few points to learn the scale from: the candidates' spread
             per_model = {
-                model: float(np.clip(self.smoother(model, finite) @ r[finite], 0.0, None).sum())
+                model: float(self.predict(model, finite, r, log_space).sum())
                 for model in CANDIDATE_MODELS
                 if finite.sum() >= MIN_POINTS[model]
             }
@@ -393,6 +409,9 @@ class _Estimate:
             return {}
         h_rows = self.smoother(ESTIMATE_MODEL, finite)
         unclipped = h_rows @ r[finite] > 0.0
+        if log_space_applies(q, r):  # the delta method's weights d m_hat_k / d r_j
+            h_rows = log_space_estimate(h_rows, r[finite])[1]
+            unclipped = np.ones(h_rows.shape[0], dtype=bool)  # exp is never clipped
         h = np.zeros(len(self.ops))
         h[finite] = h_rows[unclipped].sum(axis=0)
         h_cov = np.zeros(len(self.ops))  # the cells' seconds when they are estimated too
