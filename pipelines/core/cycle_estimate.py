@@ -157,9 +157,8 @@ def _barycentric_weights(points: FloatArray, queries: FloatArray) -> FloatArray 
         t = tri.transform[simplex[inside]]
         b = np.einsum("ijk,ik->ij", t[:, :2, :], queries[inside] - t[:, 2, :])
         bary = np.column_stack([b, 1.0 - b.sum(axis=1)])
-        rows = np.flatnonzero(inside)
-        for c in range(3):
-            np.add.at(w, (rows, tri.simplices[simplex[inside], c]), bary[:, c])
+        # a triangle's three vertices are distinct: one assignment per row, no accumulation
+        w[np.flatnonzero(inside)[:, None], tri.simplices[simplex[inside]]] = bary
     if (~inside).any():
         d2 = ((queries[~inside, None, :] - points[None, :, :]) ** 2).sum(axis=2)
         w[np.flatnonzero(~inside), d2.argmin(axis=1)] = 1.0
