@@ -15,6 +15,7 @@ $(UV):
 
 $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
 	$(UV) sync --frozen --python $(PYTHON)
+	$(VENV)/bin/cyclebench warmup  # compile the numba kernels once (cached in __pycache__)
 	@touch $@
 
 env: $(VENV)/.synced

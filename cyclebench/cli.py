@@ -10,6 +10,7 @@ cyclebench ui [--port 3000]          Dagster webserver + daemon on 127.0.0.1
 cyclebench pending --warehouse DIR --landing DIR   what landing_sensor would start now (dry run)
 cyclebench gearshift --suite DIR --out FILE.parquet [--cases 1,5,9]
 cyclebench synth --out DIR [--seed N]
+cyclebench warmup                    compile and cache the numba kernels (make env runs it)
 
 Every option's value is checked by its rule as it is parsed (:func:`option`, the rules of
 :mod:`assets.environment`) and every CYCLEBENCH_* variable before a command starts
@@ -47,6 +48,7 @@ COMMAND_MODULES = (
     "cyclebench.cmd_synth",
     "cyclebench.cmd_check",
     "cyclebench.cmd_plan",
+    "cyclebench.cmd_warmup",
 )
 
 
