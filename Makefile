@@ -15,7 +15,7 @@ $(UV):
 
 $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
 	$(UV) sync --frozen --python $(PYTHON)
-	$(VENV)/bin/cyclebench warmup  # compile the numba kernels once (cached in __pycache__)
+	$(VENV)/bin/cyclebench warmup || echo "cyclebench warmup failed: the kernels compile on first use"  # compile the numba kernels once (cached in __pycache__)
 	@touch $@
 
 env: $(VENV)/.synced
