@@ -227,8 +227,13 @@ def write_parquet_atomic(
     if keep_unchanged and target is not None and stored_digest(target) == digest:
         return False
     meta = {**(table.schema.metadata or {}), DIGEST_KEY: digest.encode()}
+    table, options = table.replace_schema_metadata(meta), parquet_options(table.schema)
+    if target is not None:  # Arrow's own file writer: no Python file object, no GIL held
+        with atomic_path(target) as tmp:
+            pq.write_table(table, str(tmp), **options)
+        return True
     with atomic_writer(location) as fh:
-        pq.write_table(table.replace_schema_metadata(meta), fh, **parquet_options(table.schema))
+        pq.write_table(table, fh, **options)
     return True
 
 

@@ -234,7 +234,10 @@ def test_a_failed_write_leaves_the_old_compact_file(
     real = pq.write_table
 
     def torn(table: pa.Table, where: object, **kw: object) -> None:
-        where.write(b"PAR1 half a file")  # type: ignore[attr-defined]
+        if isinstance(where, str):  # a local file is written by Arrow's own writer, by path
+            Path(where).write_bytes(b"PAR1 half a file")
+        else:
+            where.write(b"PAR1 half a file")  # type: ignore[attr-defined]
         raise OSError("disk full")
 
     monkeypatch.setattr(pq, "write_table", torn)
