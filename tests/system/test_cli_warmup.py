@@ -16,7 +16,7 @@ from tests.pipeline_cli import cli
 KERNEL_MODULES = (
     "speeds",  # pipelines/cycle/gearshift: the drive-cycle half
     "op_selection",
-    "engine_model",  # pipelines/synthetic: the bench's forward model
+    "cylinder",  # pipelines/synthetic: the bench's forward model
     "cycles",  # pipelines/bench: the analysis
     "_kernels",  # pipelines/combustion: heat release and metrics
 )
@@ -40,7 +40,7 @@ def test_a_run_after_warmup_compiles_no_kernel(tmp_path: Path) -> None:
     assert "done in" in warmed.stdout
     cached = _cached(numba_cache)
     for module in KERNEL_MODULES:
-        assert any(f"{module}." in name for name in cached), (module, sorted(cached))
+        assert any(f"/{module}." in name for name in cached), (module, sorted(cached))
     assert not list(scratch.iterdir())  # its warehouse and landing are gone
 
     campaign = write_small_campaign(tmp_path / "campaign")
