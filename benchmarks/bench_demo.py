@@ -2,7 +2,7 @@
 compute, against calling the same pipelines/ functions directly in one process; and the latency of
 the DuckDB cross-fuel queries.
 
-    .venv/bin/python benchmarks/bench_demo.py [--out benchmarks/out] [--repeats 5]
+    .venv/bin/python benchmarks/bench_demo.py [--out benchmarks/out] [--repeats 5] [--warmup]
 
 Writes a JSON next to a Markdown summary (machine, date, figures) into --out. Run on demand; this is
 not a test. The synthetic campaign is written once (outside the timing of the pipeline phases) and
@@ -12,7 +12,10 @@ first run into an empty warehouse, which draws every figure of the report; ``dem
 The figure settings of the environment (:data:`FIGURE_SETTINGS`) are passed on to the demo (no
 other ``CYCLEBENCH_*`` variable is) and recorded in the JSON, with the load average at the end:
 ``CYCLEBENCH_FIGURE_FORMATS=png,svg,pdf CYCLEBENCH_CYCLE_FIGURES=1`` measures the figures the demo
-drew by default before.
+drew by default before. ``--warmup`` runs ``cyclebench warmup`` first (what ``make env`` does
+after installing; ``warmup_s`` in the JSON), so that ``demo_first_run_s`` is the first demo of an
+installed checkout; without it the first demo compiles whatever numba has not cached yet (clear
+the caches for the cold figure).
 """
 
 from __future__ import annotations
@@ -317,6 +320,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "out"))
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument(
+        "--warmup", action="store_true", help="run `cyclebench warmup` before the first demo"
+    )
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -329,6 +335,7 @@ def main() -> None:
         }
         wh, landing = root / "warehouse", root / "landing"
         base = ["--warehouse", str(wh), "--landing", str(landing)]
+        warmup_s = run_cli(["warmup"], env)[0] if args.warmup else None
         first, first_stdout = run_cli(["demo", *base], env)  # writes the synthetic campaign
         second, stdout = run_cli(["demo", *base], env)  # campaign reused: the pipeline alone
         first_phases, phases = job_times(first_stdout), job_times(stdout)
@@ -347,6 +354,7 @@ def main() -> None:
         "load_avg": list(os.getloadavg()),
         # what the demo draws (assets/figures.py): the formats and the per-measurement figures
         "figure_settings": {name: environment.value(name) for name in FIGURE_SETTINGS},
+        "warmup_s": warmup_s,  # `cyclebench warmup` before the first demo (--warmup)
         "demo_first_run_s": first,
         "demo_wall_s": second,
         # the first run draws every report figure; the second, on the same inputs, keeps them
