@@ -324,3 +324,29 @@ def burn_angles(
             ca[m] = phi0 + (i0 + kk - 1 + (level - q0) / (cum[kk] - q0)) * h
         else:
             ca[m] = phi0 + (i0 + kk) * h
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def burn_angles_from_soc(
+    cum: FloatArray,
+    soc: float,
+    imin: int,
+    imax: int,
+    qmin: float,
+    qmax: float,
+    i0: int,
+    h: float,
+    phi0: float,
+    ca: FloatArray,
+) -> None:
+    """CA10/50/90 into ``ca`` with the burned fraction's baseline at the start of combustion:
+    x = (Q - Q(SOC))/(Q_max - Q(SOC)), Q(SOC) linearly interpolated at the fractional window
+    index ``soc`` (the first event's start), the crossings searched from SOC on (as
+    :func:`pipelines.combustion.metrics.burn_points_deg` with ``baseline_deg``). The baseline
+    falls back to Q_min (``imin``, ``qmin``) when ``soc`` is NaN or outside [imin, imax)."""
+    if soc >= imin and soc < imax:
+        ib = int(soc)
+        q0 = cum[ib] + (soc - ib) * (cum[ib + 1] - cum[ib])
+        burn_angles(cum, ib, imax, q0, qmax - q0, i0, h, phi0, ca)
+    else:
+        burn_angles(cum, imin, imax, qmin, qmax - qmin, i0, h, phi0, ca)

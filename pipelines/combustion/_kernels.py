@@ -14,7 +14,7 @@ closed window of each cycle while it is in the cache:
 4. :func:`cumulative_extrema`: the cumulative heat release, its first maximum and the minimum
    before it (searched from the SOC search start), then pmax, max dp/dphi, the peak rate, the
    combustion events (:mod:`pipelines.combustion.events`: SOC, the main SOC, the events'
-   heats) and CA10/50/90;
+   heats) and CA10/50/90 (the burned fraction's baseline at SOC);
 5. with ``fuel_burn``, :func:`fuel_burn`: the first law with the charge's NASA caloric data
    (:func:`pipelines.combustion.heat_release.fuel_burn_rate_j_per_deg`) iterated
    ``burn_iterations`` times on the burned fraction (:func:`burned_fraction`).
@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipelines.combustion._kernel_tools import (
-    burn_angles,
+    burn_angles_from_soc,
     cumulative_trapezoid,
     first_argmax,
     first_argmax_diff,
@@ -619,10 +619,11 @@ def one_cycle(
     if not prm.do_filter:
         qpk_raw = qpk
     ca = np.empty(3)
-    burn_angles(cum_n, imin_n, imax_n, min_n, max_n - min_n, i0, h, phi0, ca)
     ev, evs, frac = scr.ev, scr.ev_sum, prm.soc_fraction
     n_ev = combustion_events(qn, cum_n, soc_start, imax_n, imin_n, h, frac, ev, scr.ev_work)
     event_summary(ev, n_ev, imin_n, evs)
+    soc_n = evs[0]
+    burn_angles_from_soc(cum_n, soc_n, imin_n, imax_n, min_n, max_n, i0, h, phi0, ca)
     o[17] = phi0 + (i0 + evs[0]) * h
     o[18] = ca[0]
     o[19] = ca[1]
@@ -632,14 +633,14 @@ def one_cycle(
     o[16] = max_g - min_g
     if prm.fuel_burn:
         max_f, imax_f, min_f, imin_f = fuel_burn(seg0, segp, segm, vw, dvw, mass_r, arr, prm, scr)
-        burn_angles(scr.cum_f, imin_f, imax_f, min_f, max_f - min_f, i0, h, phi0, ca)
         n_ev = combustion_events(
             scr.qf, scr.cum_f, soc_start, imax_f, imin_f, h, frac, ev, scr.ev_work
         )
         event_summary(ev, n_ev, imin_f, evs)
+        burn_angles_from_soc(scr.cum_f, evs[0], imin_f, imax_f, min_f, max_f, i0, h, phi0, ca)
         o[15] = max_f - min_f
     else:
-        burn_angles(cum_b, imin_g, imax_g, min_g, max_g - min_g, i0, h, phi0, ca)
+        burn_angles_from_soc(cum_b, soc_n, imin_g, imax_g, min_g, max_g, i0, h, phi0, ca)
         o[15] = o[22]
     # the events of the reported burn (the fuel burn's, else the net analysis's)
     o[10] = phi0 + (i0 + evs[0]) * h

@@ -196,6 +196,7 @@ def burn_points_deg(
     fractions: tuple[float, ...] = (0.1, 0.5, 0.9),
     *,
     search_start_deg: float | None = None,
+    baseline_deg: npt.ArrayLike | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """(angle of Q_min, Q_max - Q_min, burn angles (..., len(fractions)), angle of Q_max).
 
@@ -203,7 +204,10 @@ def burn_points_deg(
     at or before the angle of Q_max, searched from ``search_start_deg`` on when given (SOC in a
     window around TDC, ``HeatReleaseConfig.soc_search_start_deg``; from the window's start when
     Q_max comes before that angle); each burn angle is the first crossing of
-    Q_min + f (Q_max - Q_min) after Q_min, linearly interpolated.
+    Q_b + f (Q_max - Q_b) after the baseline's angle, linearly interpolated. The baseline Q_b is
+    Q_min, or with ``baseline_deg`` (per row: the start of combustion) Q at that angle (linear
+    between the grid points) where it lies at or after Q_min's angle and before Q_max's (Q_min
+    elsewhere, NaN included). The heat returned is Q_max - Q_min either way.
     """
     phi = np.asarray(crank_deg, dtype=np.float64)
     q = np.atleast_2d(np.asarray(cumulative_hr_j, dtype=np.float64))
@@ -219,17 +223,26 @@ def burn_points_deg(
     rows = np.arange(q.shape[0])
     qmin, qmax = q[rows, imin], q[rows, imax]
     span = qmax - qmin
+    ib, qb = imin, qmin
+    if baseline_deg is not None:
+        b = np.broadcast_to(np.asarray(baseline_deg, dtype=np.float64), np.shape(q)[:-1]).ravel()
+        with np.errstate(invalid="ignore"):
+            s = (b - phi[0]) / grid_step_deg(phi)
+            use = (s >= imin) & (s < imax)
+        ib = np.where(use, np.floor(np.where(use, s, 0.0)).astype(np.int64), imin)
+        t = np.where(use, s - ib, 0.0)
+        qb = q[rows, ib] + t * (q[rows, np.minimum(ib + 1, phi.size - 1)] - q[rows, ib])
     out = np.empty((q.shape[0], len(fractions)))
-    after = idx[None, :] >= imin[:, None]
+    after = idx[None, :] >= ib[:, None]
     for k, frac in enumerate(fractions):
-        level = qmin + frac * span
+        level = qb + frac * (qmax - qb)
         hit = after & (q >= level[:, None])
         j = np.argmax(hit, axis=-1)
         jm = np.maximum(j - 1, 0)
         q0, q1 = q[rows, jm], q[rows, j]
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(j > imin, (level - q0) / (q1 - q0), 0.0)
-        out[:, k] = np.where(j > imin, phi[jm] + t * (phi[j] - phi[jm]), phi[j])
+            t = np.where(j > ib, (level - q0) / (q1 - q0), 0.0)
+        out[:, k] = np.where(j > ib, phi[jm] + t * (phi[j] - phi[jm]), phi[j])
     shape = np.shape(cumulative_hr_j)[:-1]
     return (
         phi[imin].reshape(shape),
@@ -325,19 +338,22 @@ def cycle_metrics_reference(
     net = imep_bar(phi, p_raw, geometry)
     gross = imep_bar(phi, p_raw, geometry, gross=True)
     s0 = cfg.soc_search_start_deg
-    _, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, search_start_deg=s0)
     soc_kw = {"fraction": cfg.soc_rate_threshold_fraction, "search_start_deg": s0}
     ev_n = combustion_events_deg(phi, hr.net_hrr_j_per_deg, hr.cumulative_net_hr_j, **soc_kw)
     soc_n = ev_n["soc_deg"]
-    _, total_gross, ca_g, _ = burn_points_deg(phi, hr.cumulative_gross_hr_j, search_start_deg=s0)
+    bp_kw = {"search_start_deg": s0, "baseline_deg": soc_n}
+    _, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, **bp_kw)
+    _, total_gross, ca_g, _ = burn_points_deg(phi, hr.cumulative_gross_hr_j, **bp_kw)
     if cfg.fuel_burn:
         fb = fuel_burn_heat_release(
             phi, p_raw, geometry, speed_rpm=speed_rpm, charge=charge,
             intake_temperature_k=intake_temperature_k, config=cfg,
             motored_pressure_pa=motored_pressure_pa,
         )  # fmt: skip
-        _, total, ca, _ = burn_points_deg(phi, fb.cumulative_j, search_start_deg=s0)
         ev = combustion_events_deg(phi, fb.hrr_j_per_deg, fb.cumulative_j, **soc_kw)
+        _, total, ca, _ = burn_points_deg(
+            phi, fb.cumulative_j, search_start_deg=s0, baseline_deg=ev["soc_deg"]
+        )
     else:
         ev, total = ev_n, total_net
         ca = ca_g if cfg.wall_heat is not None else ca_n

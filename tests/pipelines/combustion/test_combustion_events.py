@@ -3,8 +3,9 @@ combustion's (``soc_main_deg``), the number of events and their heats, against t
 analysis does not share:
 
 - the two independent forward models of tests/pipelines/combustion/forward_models.py with a
-  single Wiebe and with a pilot (8 and 12 % of the fuel, 9.5 deg before the main): the burn
-  angles, the heat, the gross IMEP (the forward model's own p dV) and both SOCs;
+  single Wiebe and with a pilot (8, 9.5 and 12 % of the fuel, 9.5 deg before the main): the burn
+  angles, the heat, the gross IMEP (the forward model's own p dV) and both SOCs; with a pressure
+  drift before SOC: the burn angles' baseline at SOC;
 - hand-made rates whose events are known by construction;
 - a synthesized injector current with a pilot and a main pulse: the ignition delays of each;
 - the measured Yanmar L100V trace with DME fumigated into the intake
@@ -21,7 +22,11 @@ from shared_data import SHARED_DATA
 from pipelines.combustion.events import EVENT_HEAT_COLUMNS, combustion_events_deg
 from pipelines.combustion.heat_release import HeatReleaseConfig, fuel_burn_heat_release
 from pipelines.combustion.injection import ignition_delay, injection_timing
-from pipelines.combustion.metrics import cycle_metrics, soc_from_rate_threshold_deg
+from pipelines.combustion.metrics import (
+    burn_points_deg,
+    cycle_metrics,
+    soc_from_rate_threshold_deg,
+)
 from pipelines.core.fuels import DIESEL, blend_properties, fuel_properties
 from pipelines.core.gas_properties import charge_properties, measurement_charge
 from pipelines.core.geometry import CylinderGeometry, cylinder_volume_m3
@@ -52,7 +57,7 @@ def _gross_imep_truth_bar(run: fm.Run) -> float:
     return float(np.trapezoid(run.pressure_pa, v)) / AJM.displacement_m3 / 1e5
 
 
-@pytest.mark.parametrize("pilot", [0.0, 0.08, 0.12])
+@pytest.mark.parametrize("pilot", [0.0, 0.08, 0.095, 0.12])
 @pytest.mark.parametrize("model", list(WALL))
 @pytest.mark.parametrize(("lam", "rpm"), GRID)
 def test_events_burn_angles_heat_and_imep_meet_the_goals(
@@ -94,6 +99,33 @@ def test_events_per_cycle_with_sensor_noise(model: str) -> None:
     ker = cycle_metrics(run.crank_deg, p, AJM, **kw)
     for col in ("soc_deg", "soc_main_deg", "n_combustion_events", *EVENT_HEAT_COLUMNS):
         assert float(ker[col]) == pytest.approx(float(ref[col]), rel=1e-8, abs=1e-6), col
+
+
+@pytest.mark.parametrize("model", list(WALL))
+def test_burn_angles_baseline_at_soc_takes_out_a_pre_soc_drift(model: str) -> None:
+    """A pilot of 9.5 % of the fuel (the truth's 10 % early in the main burn, 2 deg per
+    %-point of the burned fraction there) and a pressure gain drifting by 2 % from -60 deg to
+    1 deg before the pilot (a heat release below the 2 % SOC threshold, 0.5-0.7 % of the heat
+    between the cumulative's minimum and SOC): with the burned fraction's baseline at SOC, CA10
+    stays within 1.0 deg of the truth; the old baseline, the cumulative's minimum, keeps the
+    drift's heat and puts CA10 on the pilot, more than 3 deg early."""
+    c = fm.Case(model, 2.0, 2000.0, pilot_fraction=0.095)
+    run = fm.simulate(AJM, c)
+    phi = run.crank_deg
+    drift = 0.02 * np.clip((phi + 60.0) / (c.first_start_deg - 1.0 + 60.0), 0.0, 1.0)
+    p = run.pressure_pa * (1.0 + drift)
+    _, _, kw = _forward_metrics(c)
+    m = cycle_metrics(phi, p, AJM, **kw)
+    truth = c.truth_deg(0.1)
+    assert abs(float(m["ca10_deg"]) - truth) < 1.0, float(m["ca10_deg"]) - truth
+    assert abs(float(m["ca50_deg"]) - c.truth_deg(0.5)) < 0.5
+    fb = fuel_burn_heat_release(phi, p, AJM, **kw)
+    _, _, ca_min, _ = burn_points_deg(phi, fb.cumulative_j, search_start_deg=-50.0)
+    assert float(ca_min[0]) - truth < -3.0, float(ca_min[0]) - truth
+    _, _, ca_soc, _ = burn_points_deg(
+        phi, fb.cumulative_j, search_start_deg=-50.0, baseline_deg=m["soc_deg"]
+    )
+    assert float(ca_soc[0]) == pytest.approx(float(m["ca10_deg"]), abs=0.05)
 
 
 def test_without_the_events_the_pilot_would_be_skipped() -> None:
