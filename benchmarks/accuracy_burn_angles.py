@@ -6,9 +6,10 @@ against known burns.
 
 1. The two forward models of tests/pipelines/combustion/forward_models.py (Justi u(T, lambda) +
    Hohenberg; NIST Shomate species + Woschni), a single Wiebe burn and a pilot + main double
-   Wiebe (8 and 12 % of the fuel 9.5 deg before the main; not 10 %: CA10 then falls on the flat
-   cumulative between the pilot and the main burn, where a 0.1 % error of the heat moves it by
-   the dwell, 3.5-4 deg), lambda 1.3/2/3/4 x 1,000/2,500/4,000 rpm:
+   Wiebe (8, 9.5 and 12 % of the fuel 9.5 deg before the main; not 10 %: CA10 then falls on the
+   flat cumulative between the pilot and the main burn, 26 deg per %-point of the burned
+   fraction, where a 0.1 % error of the heat moves it by the dwell, 3.5-4 deg; 9.5 %: 2 deg per
+   %-point), lambda 1.3/2/3/4 x 1,000/2,500/4,000 rpm:
    the largest |error| of CA10, CA50, CA90 [deg], of the heat [%] and of the gross IMEP [%]
    (against the forward model's own p dV), for the fuel burn (the reported columns) and for the
    constant-gamma Eq. 17 net analysis (``*_net_*``), and the SOC errors [deg] (signed: the range
@@ -20,7 +21,9 @@ against known burns.
    the synthetic bench wrote (``truth_cycles.parquet``: the mean gross heat release; its burn
    angles by the first crossing of 10/50/90 % of its integral; SOC against the first event's
    start, ``soc_truth_deg`` of truth.toml (the pilot's), and against the main's,
-   ``soc_main_truth_deg``; IMEP, NOx and CO [g/kWh] against the truth's mean cycle and logs).
+   ``soc_main_truth_deg``; IMEP, NOx and CO [g/kWh] against the truth's mean cycle and logs;
+   ``dca10_per_pct``: the truth's dCA10/dx [deg per %-point of the burned fraction], how far a
+   1 %-point error of the normalised cumulative moves CA10 there (its conditioning).
 
 3. ``--calibration``: the wall heat calibrated on the motored cycle
    (pipelines/combustion/wall_calibration.py) on the two forward models with walls losing 1.0 x
@@ -73,7 +76,7 @@ def forward_model_grid() -> None:
           f" {'heat %':>7s} {'IMEP %':>7s} {'SOC min..max':>13s} {'SOC main min..max':>18s}"
           f" {'loss angle':>10s}")  # fmt: skip
     for model, wall in WALL.items():
-        for pilot in (0.0, 0.08, 0.12):
+        for pilot in (0.0, 0.08, 0.095, 0.12):
             errs: dict[str, list[np.ndarray]] = {"fuel burn": [], "net": []}
             socs: dict[str, list[tuple[float, float]]] = {"fuel burn": [], "net": []}
             for lam in (1.3, 2.0, 3.0, 4.0):
@@ -104,7 +107,7 @@ def forward_model_grid() -> None:
                 sc = np.array(socs[key])
                 main = (f"{sc[:, 1].min():11.2f}..{sc[:, 1].max():5.2f}" if key == "fuel burn"
                         else f"{'-':>18s}")  # fmt: skip
-                print(f"{model:16s} {pilot:5.2f} {key:10s} {mx[0]:6.2f} {mx[1]:6.2f} {mx[2]:6.2f}"
+                print(f"{model:16s} {pilot:5.3f} {key:10s} {mx[0]:6.2f} {mx[1]:6.2f} {mx[2]:6.2f}"
                       f" {mx[3]:7.2f} {mx[4]:7.3f} {sc[:, 0].min():6.2f}..{sc[:, 0].max():5.2f} "
                       f"{main} {'n/a':>10s}")  # fmt: skip
 
@@ -143,11 +146,16 @@ def calibration_grid() -> None:
                           f" K; heat {err[0]:+6.2f} % -> {err[1]:+6.2f} %")  # fmt: skip
 
 
-def _truth_angles(crank: np.ndarray, hrr: np.ndarray) -> tuple[list[float], float]:
+def _truth_angles(crank: np.ndarray, hrr: np.ndarray) -> tuple[list[float], float, float]:
+    """The truth's CA10/50/90, its heat, and dCA10/dx [deg per %-point of the burned fraction]
+    (central difference over x 0.099..0.101: how far a 1 %-point error of the normalised
+    cumulative moves CA10; large where CA10 sits on the flat between a pilot and the main)."""
     h = float(crank[1] - crank[0])
     cum = np.concatenate([[0.0], np.cumsum(0.5 * h * (hrr[1:] + hrr[:-1]))])
     total = float(cum[-1])
-    return [float(np.interp(f * total, cum, crank)) for f in (0.1, 0.5, 0.9)], total
+    ca = [float(np.interp(f * total, cum, crank)) for f in (0.1, 0.5, 0.9)]
+    slope = float(np.interp(0.101 * total, cum, crank) - np.interp(0.099 * total, cum, crank))
+    return ca, total, slope / 0.2
 
 
 def _g_per_kwh(tm: dict, species: str) -> float:
@@ -194,10 +202,13 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
         t = pl.read_parquet(folder).filter(pl.col("measurement") == r["measurement"])
         tm = tomllib.loads((folder.parent / "truth.toml").read_text())["measurements"]
         tm = tm[r["measurement"]]
-        ca_t, q_t = _truth_angles(t["crank_deg"].to_numpy(), t["gross_hrr_j_per_deg"].to_numpy())
+        ca_t, q_t, slope = _truth_angles(
+            t["crank_deg"].to_numpy(), t["gross_hrr_j_per_deg"].to_numpy()
+        )
         out.append({
             "measurement": r["measurement"],
-            "dca10": r["ca10_deg"] - ca_t[0], "dca50": r["ca50_deg"] - ca_t[1],
+            "dca10": r["ca10_deg"] - ca_t[0], "dca10_per_pct": slope,
+            "dca50": r["ca50_deg"] - ca_t[1],
             "dca90": r["ca90_deg"] - ca_t[2], "dheat_pct": 100 * (r["total_hr_j"] / q_t - 1),
             "dca10_net": r["ca10_net_deg"] - ca_t[0], "dca50_net": r["ca50_net_deg"] - ca_t[1],
             "dca90_net": r["ca90_net_deg"] - ca_t[2],
@@ -215,7 +226,7 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
     frame = pl.DataFrame(out)
     with pl.Config(tbl_rows=60, tbl_cols=20, float_precision=2, tbl_width_chars=250):
         print(frame)
-    num = frame.select(pl.exclude("measurement", "source", "lambda", "n_events"))
+    num = frame.select(pl.exclude("measurement", "source", "lambda", "n_events", "dca10_per_pct"))
     print(f"{frame.height} fired measurements; max |error|:")
     with pl.Config(tbl_cols=20, float_precision=2, tbl_width_chars=200):
         print(num.select(pl.all().abs().max()))

@@ -13,10 +13,16 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
   over the closed part [IVC, EVO]; dp/dphi by the central difference of
   ``pipelines.combustion.heat_release``.
 - Burn points: the cumulative heat release Q (gross when a wall-heat model is configured, else the
-  apparent net of Eq. 17) over [IVC, EVO] is normalised between its minimum before its maximum and
-  its maximum: x = (Q - Q_min)/(Q_max - Q_min), Q_min taken at or before the angle of Q_max. CA10,
-  CA50, CA90 are the first angles after Q_min where x reaches 0.1, 0.5, 0.9 (linear interpolation
-  between grid points); burn duration = CA90 - CA10.
+  apparent net of Eq. 17) over [IVC, EVO] is normalised between its value at the start of
+  combustion (SOC below, the first event's start) and its maximum: x = (Q - Q(SOC))/(Q_max -
+  Q(SOC)), the mass fraction burned counted from the start of combustion (Heywood ch. 9-10: the
+  mass fraction burned runs from 0 at the start of combustion to 1 at its end; Brunt & Platts,
+  SAE 1999-01-0187, heat release of DI diesels between the start and the end of combustion). CA10, CA50, CA90 are the first
+  angles after SOC where x reaches 0.1, 0.5, 0.9 (linear interpolation between grid points);
+  burn duration = CA90 - CA10. Before, the baseline was Q_min (the cumulative's minimum at or
+  before Q_max, still the fallback when there is no SOC): it kept the heat an analysis reads
+  between Q_min and SOC (a pressure drift, the residual of the wall heat) in the burned fraction,
+  which on a pilot of 9-10 % of the heat moves CA10 onto the flat between pilot and main.
 - Start of combustion (SOC, ``soc_deg`` of the fuel burn, ``soc_net_deg`` of the net analysis):
   the start of the first combustion event (:mod:`pipelines.combustion.events`: the pilot's or a
   low-temperature heat release's where there is one), where the rate rises through
@@ -25,10 +31,8 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
   ``n_combustion_events`` and the events' heats beside it; the angle of Q_min is the fallback.
   With one event this is :func:`soc_from_rate_threshold_deg` (the rule before events, which
   skipped a pilot); before the rate threshold SOC was Q_min's angle, 10-12 deg early on the
-  forward models where the fuel burn's cumulative is flat before SOC. The burn angles and the total heat keep Q_min as their
-  baseline: the heat between Q_min and SOC is that of a rate below 2 % of its peak (below 0.05 %
-  of the total on the forward models), and Q_min keeps ``total_hr_net_j`` the net heat it always
-  was.
+  forward models where the fuel burn's cumulative is flat before SOC. The total heat keeps Q_min
+  as its baseline (``total_hr_net_j`` the net heat it always was); the burn angles take Q(SOC).
 - Total heat released: Q_max - Q_min of the net (``total_hr_j``) and of the gross
   (``total_gross_hr_j``) cumulative heat release.
 - Over the cycles: mean, standard deviation (ddof = 1), COV of IMEP = std/mean x 100 %, lowest
