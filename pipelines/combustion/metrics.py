@@ -13,10 +13,16 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
   over the closed part [IVC, EVO]; dp/dphi by the central difference of
   ``pipelines.combustion.heat_release``.
 - Burn points: the cumulative heat release Q (gross when a wall-heat model is configured, else the
-  apparent net of Eq. 17) over [IVC, EVO] is normalised between its minimum before its maximum and
-  its maximum: x = (Q - Q_min)/(Q_max - Q_min), Q_min taken at or before the angle of Q_max. CA10,
-  CA50, CA90 are the first angles after Q_min where x reaches 0.1, 0.5, 0.9 (linear interpolation
-  between grid points); burn duration = CA90 - CA10.
+  apparent net of Eq. 17) over [IVC, EVO] is normalised between its value at the start of
+  combustion (SOC below, the first event's start) and its maximum: x = (Q - Q(SOC))/(Q_max -
+  Q(SOC)), the mass fraction burned counted from the start of combustion (Heywood ch. 9-10: the
+  mass fraction burned runs from 0 at the start of combustion to 1 at its end; Brunt & Platts,
+  SAE 1999-01-0187, heat release of DI diesels between the start and the end of combustion). CA10, CA50, CA90 are the first
+  angles after SOC where x reaches 0.1, 0.5, 0.9 (linear interpolation between grid points);
+  burn duration = CA90 - CA10. Before, the baseline was Q_min (the cumulative's minimum at or
+  before Q_max, still the fallback when there is no SOC): it kept the heat an analysis reads
+  between Q_min and SOC (a pressure drift, the residual of the wall heat) in the burned fraction,
+  which on a pilot of 9-10 % of the heat moves CA10 onto the flat between pilot and main.
 - Start of combustion (SOC, ``soc_deg`` of the fuel burn, ``soc_net_deg`` of the net analysis):
   the start of the first combustion event (:mod:`pipelines.combustion.events`: the pilot's or a
   low-temperature heat release's where there is one), where the rate rises through
@@ -25,10 +31,8 @@ Definitions (all angles in deg from firing TDC, pressures in Pa inside and bar i
   ``n_combustion_events`` and the events' heats beside it; the angle of Q_min is the fallback.
   With one event this is :func:`soc_from_rate_threshold_deg` (the rule before events, which
   skipped a pilot); before the rate threshold SOC was Q_min's angle, 10-12 deg early on the
-  forward models where the fuel burn's cumulative is flat before SOC. The burn angles and the total heat keep Q_min as their
-  baseline: the heat between Q_min and SOC is that of a rate below 2 % of its peak (below 0.05 %
-  of the total on the forward models), and Q_min keeps ``total_hr_net_j`` the net heat it always
-  was.
+  forward models where the fuel burn's cumulative is flat before SOC. The total heat keeps Q_min
+  as its baseline (``total_hr_net_j`` the net heat it always was); the burn angles take Q(SOC).
 - Total heat released: Q_max - Q_min of the net (``total_hr_j``) and of the gross
   (``total_gross_hr_j``) cumulative heat release.
 - Over the cycles: mean, standard deviation (ddof = 1), COV of IMEP = std/mean x 100 %, lowest
@@ -196,6 +200,7 @@ def burn_points_deg(
     fractions: tuple[float, ...] = (0.1, 0.5, 0.9),
     *,
     search_start_deg: float | None = None,
+    baseline_deg: npt.ArrayLike | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """(angle of Q_min, Q_max - Q_min, burn angles (..., len(fractions)), angle of Q_max).
 
@@ -203,7 +208,10 @@ def burn_points_deg(
     at or before the angle of Q_max, searched from ``search_start_deg`` on when given (SOC in a
     window around TDC, ``HeatReleaseConfig.soc_search_start_deg``; from the window's start when
     Q_max comes before that angle); each burn angle is the first crossing of
-    Q_min + f (Q_max - Q_min) after Q_min, linearly interpolated.
+    Q_b + f (Q_max - Q_b) after the baseline's angle, linearly interpolated. The baseline Q_b is
+    Q_min, or with ``baseline_deg`` (per row: the start of combustion) Q at that angle (linear
+    between the grid points) where it lies at or after Q_min's angle and before Q_max's (Q_min
+    elsewhere, NaN included). The heat returned is Q_max - Q_min either way.
     """
     phi = np.asarray(crank_deg, dtype=np.float64)
     q = np.atleast_2d(np.asarray(cumulative_hr_j, dtype=np.float64))
@@ -219,17 +227,26 @@ def burn_points_deg(
     rows = np.arange(q.shape[0])
     qmin, qmax = q[rows, imin], q[rows, imax]
     span = qmax - qmin
+    ib, qb = imin, qmin
+    if baseline_deg is not None:
+        b = np.broadcast_to(np.asarray(baseline_deg, dtype=np.float64), np.shape(q)[:-1]).ravel()
+        with np.errstate(invalid="ignore"):
+            s = (b - phi[0]) / grid_step_deg(phi)
+            use = (s >= imin) & (s < imax)
+        ib = np.where(use, np.floor(np.where(use, s, 0.0)).astype(np.int64), imin)
+        t = np.where(use, s - ib, 0.0)
+        qb = q[rows, ib] + t * (q[rows, np.minimum(ib + 1, phi.size - 1)] - q[rows, ib])
     out = np.empty((q.shape[0], len(fractions)))
-    after = idx[None, :] >= imin[:, None]
+    after = idx[None, :] >= ib[:, None]
     for k, frac in enumerate(fractions):
-        level = qmin + frac * span
+        level = qb + frac * (qmax - qb)
         hit = after & (q >= level[:, None])
         j = np.argmax(hit, axis=-1)
         jm = np.maximum(j - 1, 0)
         q0, q1 = q[rows, jm], q[rows, j]
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(j > imin, (level - q0) / (q1 - q0), 0.0)
-        out[:, k] = np.where(j > imin, phi[jm] + t * (phi[j] - phi[jm]), phi[j])
+            t = np.where(j > ib, (level - q0) / (q1 - q0), 0.0)
+        out[:, k] = np.where(j > ib, phi[jm] + t * (phi[j] - phi[jm]), phi[j])
     shape = np.shape(cumulative_hr_j)[:-1]
     return (
         phi[imin].reshape(shape),
@@ -325,19 +342,22 @@ def cycle_metrics_reference(
     net = imep_bar(phi, p_raw, geometry)
     gross = imep_bar(phi, p_raw, geometry, gross=True)
     s0 = cfg.soc_search_start_deg
-    _, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, search_start_deg=s0)
     soc_kw = {"fraction": cfg.soc_rate_threshold_fraction, "search_start_deg": s0}
     ev_n = combustion_events_deg(phi, hr.net_hrr_j_per_deg, hr.cumulative_net_hr_j, **soc_kw)
     soc_n = ev_n["soc_deg"]
-    _, total_gross, ca_g, _ = burn_points_deg(phi, hr.cumulative_gross_hr_j, search_start_deg=s0)
+    bp_kw = {"search_start_deg": s0, "baseline_deg": soc_n}
+    _, total_net, ca_n, _ = burn_points_deg(phi, hr.cumulative_net_hr_j, **bp_kw)
+    _, total_gross, ca_g, _ = burn_points_deg(phi, hr.cumulative_gross_hr_j, **bp_kw)
     if cfg.fuel_burn:
         fb = fuel_burn_heat_release(
             phi, p_raw, geometry, speed_rpm=speed_rpm, charge=charge,
             intake_temperature_k=intake_temperature_k, config=cfg,
             motored_pressure_pa=motored_pressure_pa,
         )  # fmt: skip
-        _, total, ca, _ = burn_points_deg(phi, fb.cumulative_j, search_start_deg=s0)
         ev = combustion_events_deg(phi, fb.hrr_j_per_deg, fb.cumulative_j, **soc_kw)
+        _, total, ca, _ = burn_points_deg(
+            phi, fb.cumulative_j, search_start_deg=s0, baseline_deg=ev["soc_deg"]
+        )
     else:
         ev, total = ev_n, total_net
         ca = ca_g if cfg.wall_heat is not None else ca_n
