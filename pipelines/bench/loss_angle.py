@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import savgol_filter
 
 from pipelines.core.gas_properties import air
 from pipelines.core.geometry import (
@@ -119,6 +118,8 @@ def estimate_loss_angle(
     # smoothed pressure and its derivative (noise in dp/dphi would bias the fit)
     n_win = 2 * round(0.5 * SMOOTHING_DEG / step) + 1
     if n_win > 4:
+        from scipy.signal import savgol_filter  # (~1.6 s to import: only where it is used)
+
         dp: FloatArray = np.asarray(savgol_filter(p, n_win, 3, deriv=1, delta=step), np.float64)
         p = np.asarray(savgol_filter(p, n_win, 3), dtype=np.float64)
     else:

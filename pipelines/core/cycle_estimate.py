@@ -83,11 +83,17 @@ benchmark (docs/operating_points.md) compares the error against this u on three 
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import Delaunay, QhullError
 
 FloatArray = npt.NDArray[np.float64]
+_T = TypeVar("_T")
 
 ESTIMATE_MODEL = "interpolation"
 CANDIDATE_MODELS: tuple[str, ...] = (
@@ -122,6 +128,43 @@ ESTIMATE_DESCRIPTION = (
     "beyond them; NOx in log space (exp of that estimate of ln m); model u its error variance "
     "under a thin-plate generalised covariance, scaled by leave-one-out cross-validation"
 )
+
+
+class _Remembered:
+    """The last ``size`` results of a function of where points lie (never of rates), by the
+    arrays' shapes and bytes: the cycle results ask the same smoother matrix, leave-one-out
+    predictions and covariance for every quantity of a fuel (NOx, CO, CO2, the fuels), since H
+    and K depend only on where the points and the seconds lie (module docstring). A result is
+    the one computed the first time, read-only, so every later use gives the same bits."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.items: OrderedDict[tuple[object, ...], object] = OrderedDict()
+        self.lock = threading.Lock()
+
+    def get(self, key: tuple[object, ...], make: Callable[[], _T]) -> _T:
+        with self.lock:
+            if key in self.items:
+                self.items.move_to_end(key)
+                return self.items[key]  # type: ignore[return-value]
+        value = make()
+        for item in value if isinstance(value, tuple) else (value,):
+            if isinstance(item, np.ndarray):
+                item.flags.writeable = False
+        with self.lock:
+            self.items[key] = value
+            while len(self.items) > self.size:
+                self.items.popitem(last=False)
+        return value
+
+
+def _array_key(*arrays: FloatArray | str) -> tuple[object, ...]:
+    return tuple(a if isinstance(a, str) else (a.shape, a.dtype.str, a.tobytes()) for a in arrays)
+
+
+_SMOOTHERS = _Remembered(64)  # H (queries x points): at most a cycle's seconds x 15 points
+_LEAVE_ONE_OUT = _Remembered(16)
+_COVARIANCES = _Remembered(2)  # K of the points and a cycle's seconds: ~26 MB each
 
 
 def _basis(model: str, speed: FloatArray, power: FloatArray, n_points: int) -> FloatArray:
@@ -226,7 +269,11 @@ def smoother_matrix(
 
 
 def _smoother_scaled(x: FloatArray, xq: FloatArray, model: str) -> FloatArray:
-    """:func:`smoother_matrix` in the scaled coordinates."""
+    """:func:`smoother_matrix` in the scaled coordinates (remembered: :class:`_Remembered`)."""
+    return _SMOOTHERS.get(_array_key(x, xq, model), lambda: _smoother_made(x, xq, model))
+
+
+def _smoother_made(x: FloatArray, xq: FloatArray, model: str) -> FloatArray:
     k = x.shape[0]
     if k == 0:
         raise ValueError("no measured point to estimate from")
@@ -303,7 +350,8 @@ def _error_form(x: FloatArray, weights: FloatArray, xq: FloatArray, wq: FloatArr
     estimate's weights ``weights`` on the points (module docstring); at least 0."""
     pts = np.vstack([x, xq])
     a = np.concatenate([weights, -wq])
-    return max(float(a @ _thin_plate(pts, pts) @ a), 0.0)
+    k = _COVARIANCES.get(_array_key(pts), lambda: _thin_plate(pts, pts))
+    return max(float(a @ k @ a), 0.0)
 
 
 def log_space_applies(quantity: str, rates: npt.ArrayLike) -> bool:
@@ -339,14 +387,29 @@ def loo_scale(
     variance."""
     x, _ = _scaled(point_speed_rpm, point_power_kw, [], [])
     r = np.asarray(rates, dtype=np.float64)
+    if r.size != x.shape[0]:
+        raise ValueError(f"{r.size} rates for {x.shape[0]} points")
     z = []
-    for j in range(r.size):
-        keep = np.arange(r.size) != j
-        h_j = _smoother_scaled(x[keep], x[j : j + 1], model)
-        q_j = _error_form(x[keep], h_j[0], x[j : j + 1], np.ones(1))
+    for j, (h_j, q_j) in enumerate(_leave_one_out(x, model)):
         if q_j > 0.0:
-            z.append((r[j] - float(h_j[0] @ r[keep])) ** 2 / q_j)
+            keep = np.arange(r.size) != j
+            z.append((r[j] - float(h_j @ r[keep])) ** 2 / q_j)
     return float(np.mean(z)) if z else 0.0
+
+
+def _leave_one_out(x: FloatArray, model: str) -> tuple[tuple[FloatArray, float], ...]:
+    """Per point j: the weights of its prediction from the other points and that prediction's
+    variance Q_j for theta = 1 (:func:`loo_scale`); where the points lie alone, remembered."""
+
+    def made() -> tuple[tuple[FloatArray, float], ...]:
+        out = []
+        for j in range(x.shape[0]):
+            keep = np.arange(x.shape[0]) != j
+            h_j = _smoother_scaled(x[keep], x[j : j + 1], model)
+            out.append((h_j[0], _error_form(x[keep], h_j[0], x[j : j + 1], np.ones(1))))
+        return tuple(out)
+
+    return _LEAVE_ONE_OUT.get(_array_key(x, model), made)
 
 
 def loo_scaled_model_u(
