@@ -32,7 +32,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from assets.environment import (
+# One BLAS thread per process unless the environment says otherwise: cyclebench's matrices are
+# small and its work is already spread over processes (Dagster's steps, the synthetic bench's and
+# the figures' helpers); OpenBLAS's own threads spin against them on a shared 2-core machine
+# (docs/benchmarks.md). Set before numpy loads, here and in every process the CLI starts.
+for _blas_threads in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_blas_threads, "1")
+
+from assets.environment import (  # noqa: E402
     VARIABLES,
     BadSetting,
     Integer,
