@@ -287,7 +287,7 @@ def landing_sensor(
                 new_measurements_job(settings.warehouse),
             )
         )
-    for key, fingerprint in plan.changed:
+    for key, fingerprint in [*plan.changed, *plan.motored]:
         requests.append(_range_request([key], f"{key}:{fingerprint}"))
     for key, fingerprint, why in plan.again:
         context.log.info(f"{key}: asked for again: {why}")

@@ -402,12 +402,15 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
             )
         add_planned_points(by_vehicle, read_artefact(settings.warehouse, "test_plan"), planned)
     recorded = campaign_vehicle_names(settings.warehouse)  # campaigns of a sole vehicle then
+    run_keys = set(step.context.partition_keys)  # their motored recordings are written first
 
     def work(key: str) -> dict[str, float]:
         # taken: processed once every step of the run is done with it (the last one commits
         # it); until then landing_sensor and `cyclebench pending` ask for it again once this
         # run is no longer in flight (assets.storage.processed)
-        take_measurement(settings.warehouse, settings.landing_path, key, step.context.run.run_id)
+        take_measurement(
+            settings.warehouse, settings.landing_path, key, step.context.run.run_id, run_keys
+        )
         clear_rejection(settings.warehouse, key)
         campaign, measurement = measurement_of(settings, key)
         if by_vehicle:

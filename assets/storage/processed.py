@@ -39,6 +39,7 @@ import json
 import os
 import threading
 import time
+import tomllib
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,7 +54,9 @@ from assets.storage.landing import (
     measurement_dir,
     processed_record_path,
     removed_keys,
+    safe_name,
 )
+from pipelines.bench.contract import PRESSURE_FILE_NAMES
 
 
 def _files(folder: Path) -> list[tuple[str, Path]]:
@@ -154,6 +157,96 @@ def content_changed(folder: Path, recorded: Mapping[str, list]) -> str | None:
     return hashlib.sha256("|".join(hashes).encode()).hexdigest()[:12]
 
 
+_MODES: dict[tuple, bool] = {}
+
+
+def _is_motored(toml: Path) -> bool:
+    """Whether a ``measurement.toml`` says ``mode = "motored"``, parsed once while the file is
+    unchanged (one that cannot be read is not known to be motored: it is set aside on its own)."""
+    try:
+        st = toml.stat()
+    except OSError:
+        return False
+    stamp = (str(toml), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    with _HASHES_LOCK:
+        held = _MODES.get(stamp)
+    if held is None:
+        try:
+            held = tomllib.loads(toml.read_text()).get("mode") == "motored"
+        except (OSError, ValueError):
+            held = False
+        with _HASHES_LOCK:
+            if len(_MODES) > 100_000:
+                _MODES.clear()
+            _MODES[stamp] = held
+    return held
+
+
+def motored_keys(landing: Path, campaign: str) -> list[str]:
+    """The keys of ``campaign``'s complete motored recordings in ``landing`` (a valid name, a
+    ``measurement.toml`` with ``mode = "motored"``, a pressure file)."""
+    try:
+        folders = sorted(p for p in (Path(landing) / campaign).iterdir() if p.is_dir())
+    except OSError:
+        return []
+    return [
+        f"{campaign}/{p.name}"
+        for p in folders
+        if safe_name(p.name)
+        and any((p / n).is_file() for n in PRESSURE_FILE_NAMES)
+        and _is_motored(p / "measurement.toml")
+    ]
+
+
+UNCOMMITTED = "uncommitted"
+
+
+def motored_state(
+    warehouse: str,
+    landing: Path,
+    campaign: str,
+    run_keys: Collection[str] = (),
+    records: Mapping[str, dict] | None = None,
+) -> tuple[str, bool]:
+    """(digest, settled) of the state of ``campaign``'s motored recordings that its measurements'
+    results are computed from: the campaign's TDC (``motored_tdc``) and the wall-heat scale
+    fitted on the motored cycles (``wall_heat_calibration = "motored"``) read them.
+
+    Each motored recording counts by the content hashes of its files: as committed (its
+    processed record; ``records``, else read), or, for one of ``run_keys`` (taken by the same
+    run, whose steps write it before any step reads it), as its files are now; one neither
+    committed nor in the run counts as :data:`UNCOMMITTED`. ``settled``: every motored
+    recording is committed with the files it has now (none new, changed, removed-and-uncommitted
+    or in flight), so the digest is the one a run started now would record."""
+    parts, settled = [], True
+    for key in motored_keys(landing, campaign):
+        folder = Path(landing) / key
+        record = (
+            records.get(key)
+            if records is not None
+            else _read_json(processed_record_path(warehouse, key))
+        ) or {}
+        files = record.get("files") if isinstance(record.get("files"), dict) else None
+        if key in run_keys:
+            files = file_records(folder, files)
+            settled = False
+        elif record.get("fingerprint") is None:
+            parts.append(f"{key}={UNCOMMITTED}")
+            settled = False
+            continue
+        elif record["fingerprint"] != measurement_fingerprint(folder)[0] or (
+            files and content_changed(folder, files)
+        ):
+            settled = False
+        token = (
+            ",".join(f"{n}:{v[4]}" for n, v in sorted(files.items()) if len(v) == 5)
+            if files
+            else str(record.get("fingerprint"))
+        )
+        parts.append(f"{key}={token}")
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16], settled
+
+
 BENCH_STEPS = (
     "raw_captures",
     "motored_tdc",
@@ -198,6 +291,7 @@ def record_processed(
     artefacts: Collection[str] | None = None,
     run_id: str | None = None,
     files: Mapping[str, list] | None = None,
+    motored: str | None = None,
 ) -> None:
     """Note that the files of ``key`` with ``fingerprint`` (and ``files``:
     :func:`file_records`) are processed, their results in ``artefacts`` (by default: every
@@ -209,6 +303,7 @@ def record_processed(
         "fingerprint": fingerprint,
         "artefacts": sorted(artefacts),
         "files": dict(files or {}),
+        "motored": motored,
         "run_id": run_id,
         "at": _now(),
     }
@@ -229,10 +324,14 @@ def artefacts_of(warehouse: str, key: str) -> list[str]:
     )
 
 
-def take_measurement(warehouse: str, landing: Path, key: str, run_id: str) -> None:
-    """``raw_captures`` takes ``key`` in run ``run_id``: its processed record goes, a taking
-    record with the fingerprint of its files as they are now takes its place (committed by
-    :func:`step_done` once every step is done with it)."""
+def take_measurement(
+    warehouse: str, landing: Path, key: str, run_id: str, run_keys: Collection[str] = ()
+) -> None:
+    """``raw_captures`` takes ``key`` in run ``run_id`` (over ``run_keys``): its processed record
+    goes, a taking record with the fingerprint of its files as they are now, and the state of
+    its campaign's motored recordings its results will be computed from
+    (:func:`motored_state`), takes its place (committed by :func:`step_done` once every step is
+    done with it)."""
     _, folder = measurement_dir(landing, key)
     if not folder.is_dir():
         return
@@ -247,6 +346,7 @@ def take_measurement(warehouse: str, landing: Path, key: str, run_id: str) -> No
         "key": key,
         "fingerprint": fingerprint,
         "files": files,
+        "motored": motored_state(warehouse, landing, key.partition("/")[0], set(run_keys))[0],
         "run_id": run_id,
         "at": _now(),
     }
@@ -300,6 +400,7 @@ def step_done(warehouse: str, key: str, step: str, run_id: str, *, set_aside: bo
         artefacts=[] if set_aside else None,
         run_id=run_id,
         files=taking.get("files"),
+        motored=taking.get("motored"),
     )
     forget_taking(warehouse, key)
     return True
@@ -398,7 +499,9 @@ def _processed_before_records(warehouse: str, key: str, newest_mtime: float) -> 
 @dataclass
 class TickPlan:
     """What one ``landing_sensor`` tick does: ``new`` measurements (no partition yet) first, then
-    ``changed`` ones (files differ from what was processed), ``again`` ones (files as processed,
+    ``changed`` ones (files differ from what was processed), ``motored`` ones (files as
+    processed, but the campaign's motored recordings, all committed now, are not those its
+    results were computed from: :func:`motored_state`), ``again`` ones (files as processed,
     results not all committed: taken by a run that is no longer queued or running, or a result's
     partition missing; each with why), ``gone`` ones (folder removed from a campaign folder that
     is still there: rows removed, cross-fuel refreshed). ``settling`` are still being written,
@@ -407,6 +510,7 @@ class TickPlan:
 
     new: list[tuple[str, str]] = field(default_factory=list)
     changed: list[tuple[str, str]] = field(default_factory=list)
+    motored: list[tuple[str, str]] = field(default_factory=list)
     again: list[tuple[str, str, str]] = field(default_factory=list)
     gone: list[str] = field(default_factory=list)
     settling: list[str] = field(default_factory=list)
@@ -426,6 +530,8 @@ class TickPlan:
             + (f": {names(self.new)}" if self.new else ""),
             f"changed: {len(self.changed)} -> one bench_job run each"
             + (f": {names(self.changed)}" if self.changed else ""),
+            f"motored recordings of its campaign changed since: {len(self.motored)} -> one "
+            "bench_job run each" + (f": {names(self.motored)}" if self.motored else ""),
             f"results not all committed: {len(self.again)} -> one bench_job run each"
             + (f": {'; '.join(f'{k} ({why})' for k, _, why in self.again)}" if self.again else ""),
             f"removed from the landing: {len(self.gone)} -> rows removed, cross_fuel_job"
@@ -477,6 +583,7 @@ def plan_tick(
     lost = missing_results(warehouse, records) if records else {}
     in_flight = set(running)
     known_set = set(known)
+    states: dict[str, tuple[str, bool]] = {}
     for key in keys:
         _, folder = measurement_dir(landing, key)
         fingerprint, newest = measurement_fingerprint(folder)
@@ -521,6 +628,21 @@ def plan_tick(
             plan.cursor[key] = fingerprint
             if seen.get(key) != fingerprint:
                 plan.changed.append((key, fingerprint))
+            else:
+                plan.processed += 1  # requested already
+            continue
+        campaign = key.partition("/")[0]
+        if campaign not in states:
+            states[campaign] = motored_state(warehouse, landing, campaign, records=records)
+        state, settled = states[campaign]
+        recorded = records[key].get("motored") if done.get(key) == fingerprint else None
+        if recorded is not None and settled and recorded != state:
+            # as processed, but the campaign's motored recordings its results were computed
+            # from changed since (added, changed, removed), and are all committed now
+            fingerprint = f"{fingerprint}~{state}"
+            plan.cursor[key] = fingerprint
+            if seen.get(key) != fingerprint:
+                plan.motored.append((key, fingerprint))
             else:
                 plan.processed += 1  # requested already
             continue
