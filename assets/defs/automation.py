@@ -15,7 +15,10 @@
   drive cycle is not in the warehouse yet), ahead of the changed ones in the run queue (``dagster/priority``), so motored recordings are processed before the fired ones
   that need their TDC; that run refreshes the cross-fuel tables and the report after its bench
   steps (one run, one launch: a new measurement reaches the report without waiting for another
-  tick). A changed measurement runs again on its own (``bench_job``). Run keys are content-derived, so the
+  tick). A changed measurement runs again on its own (``bench_job``), and so does, once a motored
+  recording added, changed or removed is committed, every measurement of its campaign computed
+  from the motored recordings as they were (their TDC and wall-heat scale:
+  :func:`assets.storage.processed.motored_state`). Run keys are content-derived, so the
   same files never run twice. A measurement taken by a run that ended without committing it
   (killed, interrupted, failed), or whose results lost a partition, is asked for again on its
   own, once per occasion. A run whose process died is marked failed first

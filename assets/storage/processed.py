@@ -14,6 +14,11 @@ started the run (``cyclebench run`` / ``demo``, a launch from the UI, the sensor
   is committed at once (its result is its set-aside record): it is not taken again until one
   of its files changes.
 
+A measurement's results also read its campaign's motored recordings (the TDC, the wall-heat
+calibration): the taking record, and so the processed record, keeps their digest as the run
+read them (:func:`motored_state`), and a tick asks again for a measurement whose digest is not
+the campaign's now, once every motored recording of the campaign is committed as it is.
+
 What changed is decided by the names, sizes and mtimes first (the fingerprint), then by the
 contents: the records keep each file's BLAKE2b hash with its inode and ctime, and a file whose
 ctime or inode moved since is hashed again (:func:`content_changed`), so an edit that kept the

@@ -188,3 +188,58 @@ def test_only_the_commit_is_fsynced_and_a_lost_note_is_not_done(
     assert processed_records(wh) == {}
     assert step_done(wh, key, BENCH_STEPS[0], "run-a")  # its note again: the commit
     assert len(synced) == 1 and list(processed_records(wh)) == [key]  # the processed record
+
+
+def _commit(wh: str, landing: Path, keys: list[str], run_id: str) -> None:
+    """``keys`` taken and committed by one run over them (``raw_captures`` takes each)."""
+    for key in keys:
+        take_measurement(wh, landing, key, run_id, set(keys))
+    for key in keys:
+        for step in BENCH_STEPS:
+            step_done(wh, key, step, run_id)
+
+
+def test_a_campaign_follows_its_motored_recordings(tmp_path: Path) -> None:
+    """Its measurements' results read the campaign's motored recordings (the TDC, the wall-heat
+    calibration): one added, changed or removed re-runs them once it is committed, and only
+    then; the run that re-takes them records the state it read, so they run once."""
+    fired, motored, added = "c/p5_DF100", "c/motored_2000", "c/motored_1500"
+    landing, wh = _landing(tmp_path, fired), str(tmp_path / "wh")
+    _landing(tmp_path, motored)
+    (landing / motored / "measurement.toml").write_text('op = "p5"\nmode = "motored"\n')
+    old = time.time() - 120
+    os.utime(landing / motored / "measurement.toml", (old, old))
+    _commit(wh, landing, [motored, fired], "run-a")  # one run over both, as `cyclebench run`
+    keys = [motored, fired]
+
+    def tick(seen: dict, known: list[str]):
+        return plan_tick(landing, wh, seen=seen, known=known, settle_s=5)
+
+    first = tick({}, keys)
+    assert (first.processed, first.motored, first.changed) == (2, [], [])
+
+    shutil.copytree(landing / motored, landing / added, copy_function=shutil.copy2)
+    waiting = tick(first.cursor, keys)  # new, not committed yet: nothing else runs before it
+    assert [k for k, _ in waiting.new] == [added] and waiting.motored == []
+    keys.append(added)
+    _commit(wh, landing, [added], "run-b")  # its own run (landing_job)
+    plan = tick(waiting.cursor, keys)
+    assert sorted(k for k, _ in plan.motored) == [motored, fired] and plan.processed == 1
+    assert tick(plan.cursor, keys).motored == []  # requested: not twice
+    _commit(wh, landing, [motored, fired], "run-c")  # the runs it asked for
+    quiet = tick({}, keys)
+    assert (quiet.processed, quiet.motored) == (3, [])
+
+    record = landing / added / "pressure.csv"
+    record.write_text("retaken\n")
+    os.utime(record, (old, old))
+    changed = tick(quiet.cursor, keys)  # changed: it runs first, the others after its commit
+    assert [k for k, _ in changed.changed] == [added] and changed.motored == []
+    _commit(wh, landing, [added], "run-d")
+    assert sorted(k for k, _ in tick(changed.cursor, keys).motored) == [motored, fired]
+    _commit(wh, landing, [motored, fired], "run-e")
+
+    shutil.rmtree(landing / added)  # removed: its rows go, the others follow
+    gone = tick({}, keys)
+    assert gone.gone == [added]
+    assert sorted(k for k, _ in gone.motored) == [motored, fired]
