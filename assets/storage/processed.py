@@ -42,6 +42,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
 import threading
 import time
 import tomllib
@@ -172,6 +173,8 @@ def _is_motored(toml: Path) -> bool:
         st = toml.stat()
     except OSError:
         return False
+    if not stat.S_ISREG(st.st_mode):
+        return False  # a FIFO or a folder (refused by the landing): never opened, it would block
     stamp = (str(toml), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
     with _HASHES_LOCK:
         held = _MODES.get(stamp)

@@ -243,3 +243,15 @@ def test_a_campaign_follows_its_motored_recordings(tmp_path: Path) -> None:
     gone = tick({}, keys)
     assert gone.gone == [added]
     assert sorted(k for k, _ in gone.motored) == [motored, fired]
+
+
+def test_a_fifo_as_measurement_toml_is_never_opened(tmp_path: Path) -> None:
+    """The landing refuses it (``not-a-regular-file``); looking for the motored recordings must
+    not block on it."""
+    from assets.storage.processed import motored_keys
+
+    key = "c/p1_fifo"
+    landing = _landing(tmp_path, key)
+    (landing / key / "measurement.toml").unlink()
+    os.mkfifo(landing / key / "measurement.toml")
+    assert motored_keys(landing, "c") == []
