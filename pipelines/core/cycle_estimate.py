@@ -91,6 +91,7 @@ from typing import TypeVar
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import Delaunay, QhullError
+from scipy.spatial.distance import cdist
 
 FloatArray = npt.NDArray[np.float64]
 _T = TypeVar("_T")
@@ -210,9 +211,8 @@ def _barycentric_weights(points: FloatArray, queries: FloatArray) -> FloatArray 
 
 def _thin_plate(a: FloatArray, b: FloatArray) -> FloatArray:
     """K(|a_i - b_j|) = h^2 ln h (0 at h = 0), the thin-plate generalised covariance."""
-    h = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(h > 0.0, h * h * np.log(np.where(h > 0.0, h, 1.0)), 0.0)
+    h2 = cdist(a, b, "sqeuclidean")  # h^2 ln h = h^2 ln(h^2) / 2
+    return 0.5 * h2 * np.log(np.where(h2 > 0.0, h2, 1.0))
 
 
 def _kriging_weights(
