@@ -592,6 +592,15 @@ def plan_tick(
     in_flight = set(running)
     known_set = set(known)
     states: dict[str, tuple[str, bool]] = {}
+
+    def request(kind: list[tuple[str, str]], key: str, fingerprint: str) -> None:
+        """Ask for ``key`` under its amended ``fingerprint`` unless the cursor asked already."""
+        plan.cursor[key] = fingerprint
+        if seen.get(key) != fingerprint:
+            kind.append((key, fingerprint))
+        else:
+            plan.processed += 1  # requested already
+
     for key in keys:
         _, folder = measurement_dir(landing, key)
         fingerprint, newest = measurement_fingerprint(folder)
@@ -632,12 +641,7 @@ def plan_tick(
             else None
         ):
             # names, sizes and mtimes as processed, a content not: an edit that kept them
-            fingerprint = f"{fingerprint}+{edited}"
-            plan.cursor[key] = fingerprint
-            if seen.get(key) != fingerprint:
-                plan.changed.append((key, fingerprint))
-            else:
-                plan.processed += 1  # requested already
+            request(plan.changed, key, f"{fingerprint}+{edited}")
             continue
         campaign = key.partition("/")[0]
         if campaign not in states:
@@ -647,12 +651,7 @@ def plan_tick(
         if recorded is not None and settled and recorded != state:
             # as processed, but the campaign's motored recordings its results were computed
             # from changed since (added, changed, removed), and are all committed now
-            fingerprint = f"{fingerprint}~{state}"
-            plan.cursor[key] = fingerprint
-            if seen.get(key) != fingerprint:
-                plan.motored.append((key, fingerprint))
-            else:
-                plan.processed += 1  # requested already
+            request(plan.motored, key, f"{fingerprint}~{state}")
             continue
         if done.get(key) == fingerprint and key in lost:
             why = f"results missing: {', '.join(lost[key])} (committed {records[key].get('at')})"
