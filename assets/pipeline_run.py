@@ -5,6 +5,7 @@ instance (so the runs appear in ``cyclebench ui``)."""
 from __future__ import annotations
 
 import errno
+import functools
 import re
 import time
 from collections.abc import Callable, Iterable
@@ -25,7 +26,11 @@ from assets.storage.health import heal
 
 # INFO shows the steps' own progress lines ("pressure_cycles: 15/35 measurements"); Dagster's
 # engine events are DEBUG and stay hidden.
-PROGRESS = {"loggers": {"console": {"config": {"log_level": "INFO"}}}}
+PROGRESS_LEVEL = "INFO"
+
+
+def _progress_config(log_level: str) -> dict[str, object]:
+    return {"loggers": {"console": {"config": {"log_level": log_level}}}}
 
 
 @dataclass
@@ -48,6 +53,7 @@ def _execute(
     instance: dg.DagsterInstance,
     result: PipelineResult,
     progress: Callable[[str], None],
+    log_level: str = PROGRESS_LEVEL,
     **kwargs,
 ) -> bool:
     job = defs.resolve_job_def(job_name)
@@ -57,7 +63,11 @@ def _execute(
         # (assets.run_health)
         tags = {**process_tags(), **kwargs.pop("tags", {})}
         run = job.execute_in_process(
-            instance=instance, raise_on_error=False, run_config=PROGRESS, tags=tags, **kwargs
+            instance=instance,
+            raise_on_error=False,
+            run_config=_progress_config(log_level),
+            tags=tags,
+            **kwargs,
         )
     finally:
         HAND_OVER.clear()  # what one run's steps handed over is not kept for the next run
@@ -148,6 +158,7 @@ def run_pipeline(
     prune: bool = False,
     force_prune: bool = False,
     gas: str = "lpg",
+    log_level: str = PROGRESS_LEVEL,
 ) -> PipelineResult:
     """The drive-cycle half, then (with ``bench``) the landing's measurements and the cross-fuel
     tables. The warehouse follows the landing (:func:`register_measurements`): measurements gone
@@ -157,7 +168,9 @@ def run_pipeline(
 
     A SIGINT (Ctrl-C) stops it: the job running fails as interrupted, and
     :class:`KeyboardInterrupt` is raised before any later job starts (a measurement the bench run
-    took and did not commit is asked for again: :mod:`assets.storage.processed`)."""
+    took and did not commit is asked for again: :mod:`assets.storage.processed`). ``log_level``:
+    the Dagster console's level (``WARNING`` hides the steps' progress lines)."""
+    execute = functools.partial(_execute, log_level=log_level)
     warehouse = Path(warehouse_root())
     landing = Path(landing_root())
     result = PipelineResult(warehouse=warehouse)
@@ -170,7 +183,7 @@ def run_pipeline(
     for line in fail_dead_runs(instance):  # an earlier cyclebench killed: its runs end here
         progress(line)
     progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
-    if not _execute(defs, "drive_cycle_job", instance, result, progress):
+    if not execute(defs, "drive_cycle_job", instance, result, progress):
         return result
     # no view rebuild here: nothing below reads a view before the one at the end (the campaign
     # report rebuilds them for itself)
@@ -190,10 +203,10 @@ def run_pipeline(
         )
         result.measurements = keys
         if not keys and purged:
-            _execute(defs, "cross_fuel_job", instance, result, progress)
+            execute(defs, "cross_fuel_job", instance, result, progress)
         if keys:
             progress(f"bench: {len(keys)} measurements from {landing}")
-            _execute(
+            execute(
                 defs,
                 "bench_job",
                 instance,
@@ -204,7 +217,7 @@ def run_pipeline(
                     "dagster/asset_partition_range_end": keys[-1],
                 },
             )
-            _execute(defs, "cross_fuel_job", instance, result, progress)
+            execute(defs, "cross_fuel_job", instance, result, progress)
     report = warehouse_views.rebuild_views(warehouse)
     progress(
         f"warehouse views: {len(report['artefacts'])} artefacts, "

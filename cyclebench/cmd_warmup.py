@@ -41,7 +41,7 @@ def warm_up(folder: Path) -> bool:
     os.environ["CYCLEBENCH_LANDING"] = str(landing)
     os.environ.pop("DAGSTER_HOME", None)  # the temporary warehouse's own instance
     quiet = lambda _message: None  # noqa: E731
-    if not run_pipeline(bench=False, progress=quiet).success:
+    if not run_pipeline(bench=False, progress=quiet, log_level="WARNING").success:
         return False
     _say("drive-cycle kernels compiled")
     plan = pl.read_parquet(warehouse / "test_plan" / "data.parquet")
@@ -49,7 +49,7 @@ def warm_up(folder: Path) -> bool:
         landing, plan.head(1), fuels=WARMUP_FUELS, campaign_name="warmup-synthetic", workers=1
     )
     _say("synthetic-bench kernels compiled")
-    ok = run_pipeline(bench=True, progress=quiet).success
+    ok = run_pipeline(bench=True, progress=quiet, log_level="WARNING").success
     _say("bench kernels compiled")
     return ok
 
