@@ -23,6 +23,20 @@ bench wrote (truth.toml, truth_cycles.parquet), each as % of the truth's IMEP:
 truth's too). The truth IMEP is the same closed integral of the bench's mean cylinder pressure
 (after blow-by: the pressure the sensor sees), over the same complete cycles.
 
+The thermal shock, what a lab could correct: a one-point characterisation of the sensor against a
+cooled reference sensor at one OP (Kistler's thermal-shock figure is one such point, 1500 rpm and
+IMEP 9 bar), Delta IMEP_ref [%], applied to every OP as the same relative error. ``shock_1pt``:
+the shock's part left after that correction, with the demo's measurement nearest 1500 rpm / 9 bar
+(by the analysis's own speed and IMEP) as the reference and its truth as the lab's figure;
+``error_1pt``: the IMEP error after it.
+
+``--models``: the same one-point rule on the forward models of
+tests/pipelines/combustion/forward_models.py (gross IMEP, -180..180 deg), with two shapes of
+shock: the bench's (an 8 ms lag of the heat-release rate, pipelines/synthetic/sensors.py) and
+one unlike it (forward_models.thermal_shock_pa: the wall heat flux through a 1.5 + 20 ms pair of
+lags), each scaled to 0.2 bar at the reference case's peak (lambda 2, 2500 rpm): the shock's
+Delta IMEP per case and what the one-point correction leaves.
+
 Prints one row per fired measurement and the largest |error| with and without the thermal shock.
 """
 
@@ -104,7 +118,66 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
             "n_cycles": int(a["n_cycles"][0]), "n_truth": int(tm.get("n_complete_cycles", -1)),
         })  # fmt: skip
     print(f"TDC: analysis {tdc_analysis:.3f} deg after the index, bench {tdc_truth:.3f} deg")
-    return pl.DataFrame(rows)
+    frame = pl.DataFrame(rows)
+    analysis = metrics.select("measurement", "imep_net_bar", "speed_rpm")
+    ref = analysis.sort(
+        (pl.col("speed_rpm") / 1500.0 - 1.0) ** 2 + (pl.col("imep_net_bar") / 9.0 - 1.0) ** 2
+    )["measurement"][0]
+    ref_pct = float(frame.filter(pl.col("measurement") == ref)["shock"][0])
+    print(f"one-point thermal-shock reference: {ref} (truth {ref_pct:+.2f} % of IMEP)")
+    return frame.with_columns(
+        shock_1pt=pl.col("shock") - ref_pct,
+        error_1pt=pl.col("error_pct") - ref_pct,
+        without_tdc=pl.col("error_pct") - pl.col("tdc"),
+        without_tdc_1pt=pl.col("error_pct") - pl.col("tdc") - ref_pct,
+    )
+
+
+def forward_models() -> None:
+    """The one-point thermal-shock correction on the forward models (see the module docstring)."""
+    from pipelines.core.geometry import cylinder_volume_m3
+    from pipelines.synthetic.sensors import THERMAL_SHOCK_TIME_CONSTANT_S, SensorErrors
+    from pipelines.synthetic.sensors import thermal_shock_bar as bench_shock_bar
+    from tests.pipelines.combustion import forward_models as fm
+
+    def gross(run: fm.Run, p: np.ndarray) -> float:
+        return float(np.trapezoid(p, cylinder_volume_m3(AJM, run.crank_deg)))
+
+    unit = SensorErrors(0.0, 1.0, THERMAL_SHOCK_TIME_CONSTANT_S, 0.0)
+    shapes = {
+        "bench (HRR, 8 ms)": lambda run, c: (
+            1e5
+            * bench_shock_bar(
+                run.total_heat_j * fm._wiebe(run.crank_deg, c)[1], fm.STEP_DEG, c.speed_rpm, unit
+            )[0]
+        ),
+        "wall flux, 1.5+20 ms": lambda run, c: fm.thermal_shock_pa(run, c.speed_rpm, pa_per_kw=1.0),
+    }
+    print("forward models: the shock's Delta IMEP (gross) [%] and what a one-point correction at")
+    print("lambda 2, 2500 rpm leaves; each shape scaled to a 0.2 bar peak there")
+    for model in ("justi-hohenberg", "shomate-woschni"):
+        runs = {}
+        for lam in (1.3, 2.0, 3.0, 4.0):
+            for rpm in (1000.0, 2500.0, 4000.0):
+                c = fm.Case(model, lam, rpm)
+                runs[(lam, rpm)] = (c, fm.simulate(AJM, c))
+        for shape, fn in shapes.items():
+            c_ref, run_ref = runs[(2.0, 2500.0)]
+            e_ref = fn(run_ref, c_ref)
+            scale = 0.2e5 / float(np.max(np.abs(e_ref)))
+            ref_pct = 100.0 * gross(run_ref, scale * e_ref) / gross(run_ref, run_ref.pressure_pa)
+            cells = []
+            for (lam, rpm), (c, run) in runs.items():
+                pct = 100.0 * gross(run, scale * fn(run, c)) / gross(run, run.pressure_pa)
+                cells.append((lam, rpm, pct, pct - ref_pct))
+            arr = np.array([x[2:] for x in cells])
+            print(f"{model:16s} {shape:22s} ref {ref_pct:+.2f} %: shock {arr[:, 0].min():+.2f}.."
+                  f"{arr[:, 0].max():+.2f} %, left after the correction "
+                  f"{arr[:, 1].min():+.2f}..{arr[:, 1].max():+.2f} %")  # fmt: skip
+            for lam, rpm, pct, left in cells:
+                print(
+                    f"    lambda {lam:.1f} {rpm:5.0f} rpm: shock {pct:+.2f} %, left {left:+.2f} %"
+                )
 
 
 def _flat(d: dict, prefix: str = ""):  # type: ignore[no-untyped-def]
@@ -119,7 +192,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--warehouse", type=Path)
     ap.add_argument("--landing", type=Path)
+    ap.add_argument("--models", action="store_true", help="the forward models (no demo)")
     args = ap.parse_args(argv)
+    if args.models:
+        forward_models()
+        return 0
     tmp = None
     if args.warehouse is None or args.landing is None:
         tmp = tempfile.TemporaryDirectory(prefix="imep-demo-")

@@ -160,6 +160,8 @@ class Run:
     burned_heat_j: float
     """Q_total X at the analysis's EVO (130 deg): the heat the analysis can see."""
     trapped_mass_kg: float
+    wall_heat_j_per_deg: FloatArray | None = None
+    """The wall heat rate dQ_w/dphi at each sample [J/deg] (Hohenberg or Woschni above)."""
 
 
 def _single_wiebe(
@@ -238,6 +240,7 @@ def simulate(geometry: CylinderGeometry, c: Case, *, fired: bool = True) -> Run:
         qw = c.wall_heat_factor * hc * area * (t - c.wall_temperature_k) * s_per_deg
         dq = q_total * dxf
         dtdphi = (dq - p * dv - qw - mass * du_dy * dy) / (mass * cv)
+        wall_rate[0] = qw
         return dtdphi, p
 
     if c.model == "shomate-woschni":
@@ -255,13 +258,15 @@ def simulate(geometry: CylinderGeometry, c: Case, *, fired: bool = True) -> Run:
             return 0.0
 
     _du_table = _du
+    wall_rate = [0.0]
     t = c.t_bdc_k
     temps = np.empty(phi.size)
     press = np.empty(phi.size)
+    walls = np.empty(phi.size)
     n = phi.size
     for i in range(n):
         k1, p_i = rhs(i, t)
-        temps[i], press[i] = t, p_i
+        temps[i], press[i], walls[i] = t, p_i, wall_rate[0]
         if i == n - 1:
             break
         k2, _ = rhs(n + i, t + 0.5 * h * k1)
@@ -277,4 +282,35 @@ def simulate(geometry: CylinderGeometry, c: Case, *, fired: bool = True) -> Run:
         total_heat_j=q_total,
         burned_heat_j=q_total * x_evo,
         trapped_mass_kg=mass,
+        wall_heat_j_per_deg=walls,
     )
+
+
+def thermal_shock_pa(
+    run: Run,
+    speed_rpm: float,
+    *,
+    pa_per_kw: float,
+    time_constants_s: tuple[float, ...] = (1.5e-3, 20e-3),
+    weights: tuple[float, ...] = (0.5, 0.5),
+) -> FloatArray:
+    """A pressure sensor's thermal-shock error [Pa] on ``run``'s samples, of a shape unlike the
+    synthetic bench's (a single 8 ms lag of the heat-release rate): the response to the heat
+    flux into the walls (Rosseel and Sierens model the shock as the diaphragm's response to the
+    wall heat flux; here the model's own Hohenberg or Woschni wall heat rate in kW), through a
+    sum of first-order lags (a fast one for the diaphragm's front, a slow one for its body:
+    1.5 and 20 ms, assumed), -pa_per_kw times the response (linear: the early compression,
+    where the gas is colder than the walls, reads high). Zero before the first sample (the
+    closed part only: the models have no gas exchange over which it would relax)."""
+    if run.wall_heat_j_per_deg is None:
+        raise ValueError("the run has no wall heat rate")
+    dt = STEP_DEG / (6.0 * speed_rpm)
+    x = run.wall_heat_j_per_deg * 6.0 * speed_rpm / 1e3
+    out = np.zeros_like(x)
+    for tau, w in zip(time_constants_s, weights, strict=True):
+        a = 1.0 - np.exp(-dt / tau)
+        y = 0.0
+        for i, xi in enumerate(x):
+            y += a * (xi - y)
+            out[i] += w * y
+    return -pa_per_kw * out

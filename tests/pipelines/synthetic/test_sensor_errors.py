@@ -19,7 +19,8 @@ from pipelines.bench.crank_angle import pressure_cycles_from_capture
 from pipelines.bench.readers import read_pressure_capture
 from pipelines.combustion.diagnostics import EXPANSION_BAND, polytropic_diagnostics
 from pipelines.combustion.heat_release import HeatReleaseConfig
-from pipelines.combustion.metrics import analyse_cycles
+from pipelines.combustion.metrics import analyse_cycles, imep_bar
+from pipelines.core.geometry import CylinderGeometry
 from pipelines.synthetic import campaign as synthetic_campaign
 from pipelines.synthetic.campaign import (
     paper_operating_points,
@@ -36,6 +37,7 @@ from pipelines.synthetic.sensors import (
 )
 
 N_CYCLES = 12
+GEOMETRY = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 OP = paper_operating_points().filter(pl.col("op") == "p7")
 ERRORS = {
     "ideal": IDEAL_SENSOR,
@@ -76,6 +78,9 @@ def _run(tmp: Path, errors: SensorErrors, monkeypatch: pytest.MonkeyPatch) -> di
         "n_comp": float(diag["n_compression"]),
         "peg_spread": float(np.ptp(pc.peg_offsets_bar)),
         "truth": truth,
+        "truth_cycles": pl.read_parquet(camp_dir / "truth_cycles.parquet").filter(
+            pl.col("measurement") == "p7_DF100"
+        ),
     }
 
 
@@ -167,3 +172,20 @@ def test_charge_amplifier_drift_is_pegged_out(runs: dict) -> None:
     assert abs(r["imep"] / base["imep"] - 1) < 0.001
     assert abs(r["ca50"] - base["ca50"]) < 0.02
     assert abs(r["heat"] / base["heat"] - 1) < 0.003
+
+
+def test_the_imep_error_is_the_sum_of_the_sensor_errors(runs: dict) -> None:
+    """Against the bench's truth IMEP (the closed integral of its mean cylinder pressure over the
+    same complete cycles, after blow-by: what the sensor sees), with the TDC written: the ideal
+    sensor within 0.1 % (the crank-angle resampling, noise, ADC); with a gain error g, g; with the
+    thermal shock, the closed integral of the bench's own mean shock (truth_cycles) over dV: the
+    net IMEP is linear in the reading and blind to its pegging, so each error adds exactly
+    (benchmarks/accuracy_imep.py decomposes the demo so)."""
+    for name in ("ideal", "gain", "thermal_shock"):
+        r = runs[name]
+        truth = float(r["truth"]["imep_net_bar"])
+        cyc = r["truth_cycles"].sort("crank_deg")
+        phi = cyc["crank_deg"].to_numpy()
+        shock = float(imep_bar(phi, cyc["sensor_thermal_shock_bar"].to_numpy() * 1e5, GEOMETRY))
+        expected = truth * (1.0 + float(r["truth"]["sensor_gain_error_pct"]) / 100.0) + shock
+        assert r["imep"] / expected - 1.0 == pytest.approx(0.0, abs=0.001), name
