@@ -22,6 +22,9 @@ against known burns.
    angles by the first crossing of 10/50/90 % of its integral; SOC against the first event's
    start, ``soc_truth_deg`` of truth.toml (the pilot's), and against the main's,
    ``soc_main_truth_deg``; IMEP, NOx and CO [g/kWh] against the truth's mean cycle and logs;
+   the IMEP error split (benchmarks/accuracy_imep.py) into ``dimep_sensor_pct`` (the bench's
+   sensor: gain, thermal shock, drift), ``dimep_tdc_pct`` (the analysis's TDC) and
+   ``dimep_rest_pct``;
    ``dca10_per_pct``: the truth's dCA10/dx [deg per %-point of the burned fraction], how far a
    1 %-point error of the normalised cumulative moves CA10 there (its conditioning).
 
@@ -224,6 +227,17 @@ def demo(warehouse: Path | None, landing: Path | None) -> None:
             "lambda": r["lambda_analysis"], "source": r["lambda_analysis_source"],
         })  # fmt: skip
     frame = pl.DataFrame(out)
+    # the IMEP error's parts (benchmarks/accuracy_imep.py): the bench's sensor (gain, thermal
+    # shock, drift, from its truth) and the analysis's TDC; ``dimep_rest_pct`` what is left
+    from benchmarks.accuracy_imep import decompose
+
+    parts = decompose(Path(warehouse), Path(landing)).select(
+        "measurement",
+        dimep_sensor_pct=pl.col("gain") + pl.col("shock") + pl.col("drift"),
+        dimep_tdc_pct=pl.col("tdc"),
+        dimep_rest_pct=pl.col("rest"),
+    )
+    frame = frame.join(parts, on="measurement", how="left")
     with pl.Config(tbl_rows=60, tbl_cols=20, float_precision=2, tbl_width_chars=250):
         print(frame)
     num = frame.select(pl.exclude("measurement", "source", "lambda", "n_events", "dca10_per_pct"))
