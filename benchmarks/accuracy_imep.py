@@ -13,7 +13,8 @@ bench wrote (truth.toml, truth_cycles.parquet), each as % of the truth's IMEP:
 - ``drift``: the charge amplifier's drift within one cycle, d t(phi) with t = phi / (6 N): the
   per-cycle pegging removes its level, not its slope;
 - ``tdc``: the analysis's TDC against the bench's (``index_to_tdc_deg`` of truth.toml against
-  motored_tdc's), the truth's mean pressure shifted by the difference;
+  the ``tdc_offset_deg`` pressure_cycles used: time-domain captures, as the demo's), the truth's
+  mean pressure shifted by the difference (``tdc_error_deg``);
 - ``rest``: what is left (analysis - truth - the four above): the crank-angle resolution
   (resampling the time-domain capture on the 0.1 deg grid), the noise and the ADC, which cycles
   were averaged.
@@ -76,29 +77,33 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
         return pl.concat([pl.read_parquet(f) for f in files], how="diagonal_relaxed")
 
     metrics = table("combustion_metrics").filter(pl.col("mode") == "fired").sort("measurement")
-    tdc = table("motored_tdc")
-    pcyc = table("pressure_cycles").sort("measurement", "crank_deg")
-    (truth_file,) = list(Path(landing).rglob("truth_cycles.parquet"))[:1]
-    cycles = pl.read_parquet(truth_file)
-    truth = tomllib.loads((truth_file.parent / "truth.toml").read_text())
-    tm_all = truth["measurements"]
-    tdc_truth = float(truth.get("campaign", {}).get("index_to_tdc_deg", np.nan))
-    if not np.isfinite(tdc_truth):
-        tdc_truth = float(next(v for k, v in _flat(truth) if k == "index_to_tdc_deg"))
-    tdc_analysis = float(tdc["index_to_tdc_deg"].drop_nulls().median())
+    pcyc = table("pressure_cycles").sort("campaign", "measurement", "crank_deg")
+    truths = {p.parent.name: p for p in Path(landing).rglob("truth_cycles.parquet")}
+    loaded: dict[str, tuple[pl.DataFrame, dict]] = {}
     rows = []
     for r in metrics.iter_rows(named=True):
-        name = r["measurement"]
+        name, campaign = r["measurement"], r["campaign"]
+        if campaign not in truths:
+            continue  # not a synthetic campaign: no truth
+        if campaign not in loaded:
+            f = truths[campaign]
+            loaded[campaign] = (
+                pl.read_parquet(f),
+                tomllib.loads((f.parent / "truth.toml").read_text()),
+            )
+        cycles, truth = loaded[campaign]
         t = cycles.filter(pl.col("measurement") == name).sort("crank_deg")
-        tm = tm_all[name]
+        tm = truth["measurements"][name]
         phi = t["crank_deg"].to_numpy()
         p_true = t["pressure_bar"].to_numpy()
         truth_imep = float(tm["imep_net_bar"])
         shock = t["sensor_thermal_shock_bar"].to_numpy()
         rpm = float(tm["speed_mean_rpm"])
         drift = float(tm.get("charge_amplifier_drift_bar_per_s", 0.0)) * phi / (6.0 * rpm)
-        # analysis TDC later than the truth's by d: its phi reads the truth's phi + d
-        d_tdc = tdc_analysis - tdc_truth
+        a = pcyc.filter((pl.col("campaign") == campaign) & (pl.col("measurement") == name))
+        # the index-to-TDC angle the analysis used (time-domain captures) against the bench's:
+        # a TDC later by d reads the truth's pressure at phi + d
+        d_tdc = float(a["tdc_offset_deg"][0]) - float(truth["campaign"]["index_to_tdc_deg"])
         a = pcyc.filter(pl.col("measurement") == name)
         own = _imep(a["crank_deg"].to_numpy(), a["pressure_bar"].to_numpy())
         terms = {
@@ -116,8 +121,8 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
             "without_shock": total - terms["shock"],
             "analysis_own_pct": 100.0 * (own / r["imep_net_bar"] - 1.0),
             "n_cycles": int(a["n_cycles"][0]), "n_truth": int(tm.get("n_complete_cycles", -1)),
+            "tdc_error_deg": d_tdc,
         })  # fmt: skip
-    print(f"TDC: analysis {tdc_analysis:.3f} deg after the index, bench {tdc_truth:.3f} deg")
     frame = pl.DataFrame(rows)
     analysis = metrics.select("measurement", "imep_net_bar", "speed_rpm")
     ref = analysis.sort(
@@ -180,14 +185,6 @@ def forward_models() -> None:
                 )
 
 
-def _flat(d: dict, prefix: str = ""):  # type: ignore[no-untyped-def]
-    for k, v in d.items():
-        if isinstance(v, dict):
-            yield from _flat(v, prefix + k + ".")
-        else:
-            yield k, v
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--warehouse", type=Path)
@@ -207,10 +204,10 @@ def main(argv: list[str] | None = None) -> int:
             cwd=ROOT, check=True, capture_output=True, text=True,
         )  # fmt: skip
     frame = decompose(args.warehouse, args.landing)
-    with pl.Config(tbl_rows=80, tbl_cols=20, float_precision=2, tbl_width_chars=250):
+    with pl.Config(tbl_rows=80, tbl_cols=24, float_precision=2, tbl_width_chars=250):
         print(frame)
         print("max |error| [%]:")
-        print(frame.select(pl.exclude("measurement", "n_cycles", "n_truth")).select(
+        print(frame.select(pl.exclude("measurement", "n_cycles", "n_truth", "tdc_error_deg")).select(
             pl.all().abs().max()
         ))  # fmt: skip
     if tmp is not None:
