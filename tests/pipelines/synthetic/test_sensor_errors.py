@@ -177,15 +177,22 @@ def test_charge_amplifier_drift_is_pegged_out(runs: dict) -> None:
 def test_the_imep_error_is_the_sum_of_the_sensor_errors(runs: dict) -> None:
     """Against the bench's truth IMEP (the closed integral of its mean cylinder pressure over the
     same complete cycles, after blow-by: what the sensor sees), with the TDC written: the ideal
-    sensor within 0.1 % (the crank-angle resampling, noise, ADC); with a gain error g, g; with the
-    thermal shock, the closed integral of the bench's own mean shock (truth_cycles) over dV: the
-    net IMEP is linear in the reading and blind to its pegging, so each error adds exactly
+    sensor within 0.1 % (the crank-angle resampling, noise, ADC); with a gain error g, g; with a
+    thermal shock (nominal or eight times it), the closed integral of the bench's own mean shock
+    (truth_cycles) over dV; with a drift, that of its ramp within one cycle: the net IMEP is
+    linear in the reading and blind to its pegging, so each error adds exactly
     (benchmarks/accuracy_imep.py decomposes the demo so)."""
-    for name in ("ideal", "gain", "thermal_shock"):
-        r = runs[name]
-        truth = float(r["truth"]["imep_net_bar"])
+    errors = {}
+    for name in ("ideal", "gain", "thermal_shock", "uncooled_thermal_shock", "drift"):
+        r, t = runs[name], runs[name]["truth"]
+        truth = float(t["imep_net_bar"])
         cyc = r["truth_cycles"].sort("crank_deg")
         phi = cyc["crank_deg"].to_numpy()
         shock = float(imep_bar(phi, cyc["sensor_thermal_shock_bar"].to_numpy() * 1e5, GEOMETRY))
-        expected = truth * (1.0 + float(r["truth"]["sensor_gain_error_pct"]) / 100.0) + shock
+        # the drift within one cycle, d t with t = phi / (6 N): pegging removes its level only
+        ramp = t["charge_amplifier_drift_bar_per_s"] * phi / (6.0 * t["speed_mean_rpm"])
+        drift = float(imep_bar(phi, ramp * 1e5, GEOMETRY))
+        expected = truth * (1.0 + float(t["sensor_gain_error_pct"]) / 100.0) + shock + drift
         assert r["imep"] / expected - 1.0 == pytest.approx(0.0, abs=0.001), name
+        errors[name] = r["imep"] / truth - 1.0
+    assert errors["uncooled_thermal_shock"] < -0.05  # -8 % of IMEP, still the sum within 0.1 %
