@@ -25,8 +25,9 @@ truth's too). The truth IMEP is the same closed integral of the bench's mean cyl
 (after blow-by: the pressure the sensor sees), over the same complete cycles.
 
 The thermal shock, what a lab could correct: a one-point characterisation of the sensor against a
-cooled reference sensor at one OP (Kistler's thermal-shock figure is one such point, 1500 rpm and
-IMEP 9 bar), Delta IMEP_ref [%], applied to every OP as the same relative error. ``shock_1pt``:
+cooled reference sensor at one OP (sensor makers state their thermal-shock figure at one
+reference speed and IMEP; 1500 rpm and 9 bar assumed here), Delta IMEP_ref [%], applied to every
+OP as the same relative error. ``shock_1pt``:
 the shock's part left after that correction, with the demo's measurement nearest 1500 rpm / 9 bar
 (by the analysis's own speed and IMEP) as the reference and its truth as the lab's figure;
 ``error_1pt``: the IMEP error after it.
@@ -56,14 +57,15 @@ import polars as pl
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from pipelines.bench.contract import read_campaign  # noqa: E402
 from pipelines.combustion.metrics import imep_bar  # noqa: E402
 from pipelines.core.geometry import CylinderGeometry  # noqa: E402
 
 AJM = CylinderGeometry.from_mm(79.5, 95.5, 144.0, 18.0)
 
 
-def _imep(phi: np.ndarray, p_bar: np.ndarray) -> float:
-    return float(imep_bar(phi, np.asarray(p_bar) * 1e5, AJM))
+def _imep(phi: np.ndarray, p_bar: np.ndarray, geometry: CylinderGeometry = AJM) -> float:
+    return float(imep_bar(phi, np.asarray(p_bar) * 1e5, geometry))
 
 
 def _shifted(phi: np.ndarray, p: np.ndarray, shift_deg: float) -> np.ndarray:
@@ -79,7 +81,7 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
     metrics = table("combustion_metrics").filter(pl.col("mode") == "fired").sort("measurement")
     pcyc = table("pressure_cycles").sort("campaign", "measurement", "crank_deg")
     truths = {p.parent.name: p for p in Path(landing).rglob("truth_cycles.parquet")}
-    loaded: dict[str, tuple[pl.DataFrame, dict]] = {}
+    loaded: dict[str, tuple[pl.DataFrame, dict, CylinderGeometry]] = {}
     rows = []
     for r in metrics.iter_rows(named=True):
         name, campaign = r["measurement"], r["campaign"]
@@ -90,8 +92,9 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
             loaded[campaign] = (
                 pl.read_parquet(f),
                 tomllib.loads((f.parent / "truth.toml").read_text()),
+                read_campaign(f.parent).geometry,
             )
-        cycles, truth = loaded[campaign]
+        cycles, truth, geo = loaded[campaign]
         t = cycles.filter(pl.col("measurement") == name).sort("crank_deg")
         tm = truth["measurements"][name]
         phi = t["crank_deg"].to_numpy()
@@ -105,12 +108,12 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
         # a TDC later by d reads the truth's pressure at phi + d
         d_tdc = float(a["tdc_offset_deg"][0]) - float(truth["campaign"]["index_to_tdc_deg"])
         a = pcyc.filter(pl.col("measurement") == name)
-        own = _imep(a["crank_deg"].to_numpy(), a["pressure_bar"].to_numpy())
+        own = _imep(a["crank_deg"].to_numpy(), a["pressure_bar"].to_numpy(), geo)
         terms = {
             "gain": 100.0 * float(tm.get("sensor_gain_error_pct", 0.0)) / 100.0,
-            "shock": 100.0 * _imep(phi, shock) / truth_imep,
-            "drift": 100.0 * _imep(phi, drift) / truth_imep,
-            "tdc": 100.0 * (_imep(phi, _shifted(phi, p_true, d_tdc)) / truth_imep - 1.0),
+            "shock": 100.0 * _imep(phi, shock, geo) / truth_imep,
+            "drift": 100.0 * _imep(phi, drift, geo) / truth_imep,
+            "tdc": 100.0 * (_imep(phi, _shifted(phi, p_true, d_tdc), geo) / truth_imep - 1.0),
         }
         total = 100.0 * (r["imep_net_bar"] / truth_imep - 1.0)
         rows.append({
