@@ -10,8 +10,11 @@ bench wrote (truth.toml, truth_cycles.parquet), each as % of the truth's IMEP:
 - ``gain``: the sensor's gain error g (``sensor_gain_error_pct``): + g;
 - ``shock``: the closed integral of the mean thermal-shock error (``sensor_thermal_shock_bar``
   of truth_cycles.parquet) over dV;
-- ``drift``: the charge amplifier's drift within one cycle, d t(phi) with t = phi / (6 N): the
-  per-cycle pegging removes its level, not its slope;
+- ``drift``: the charge amplifier's drift within one cycle, d t(phi) with t = phi / (6 N), as
+  far as the analysis leaves it: the per-cycle pegging removes its level, and the drift
+  compensation (``CrankAngleConfig.drift_compensation``, "linear" by default) its slope, the
+  offsets' trend along the capture (``pipelines.bench.cycles.drift_ramp_bar``), so nothing
+  with the default; the whole ramp with "none";
 - ``tdc``: the analysis's TDC against the bench's (``index_to_tdc_deg`` of truth.toml against
   the ``tdc_offset_deg`` pressure_cycles used: time-domain captures, as the demo's), the truth's
   mean pressure shifted by the difference (``tdc_error_deg``);
@@ -57,6 +60,7 @@ import polars as pl
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from pipelines.bench.config import CrankAngleConfig  # noqa: E402
 from pipelines.bench.contract import read_campaign  # noqa: E402
 from pipelines.combustion.metrics import imep_bar  # noqa: E402
 from pipelines.core.geometry import CylinderGeometry  # noqa: E402
@@ -103,6 +107,8 @@ def decompose(warehouse: Path, landing: Path) -> pl.DataFrame:
         shock = t["sensor_thermal_shock_bar"].to_numpy()
         rpm = float(tm["speed_mean_rpm"])
         drift = float(tm.get("charge_amplifier_drift_bar_per_s", 0.0)) * phi / (6.0 * rpm)
+        if CrankAngleConfig().drift_compensation == "linear":  # the demo's, the default
+            drift = np.zeros_like(drift)  # its trend is taken out within each cycle
         a = pcyc.filter((pl.col("campaign") == campaign) & (pl.col("measurement") == name))
         # the index-to-TDC angle the analysis used (time-domain captures) against the bench's:
         # a TDC later by d reads the truth's pressure at phi + d

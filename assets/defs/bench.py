@@ -77,6 +77,9 @@ class CaptureConfig(dg.Config):
     min_cycles: int = 0
     """Fewest valid cycles; 0 = the settings' ``min_cycles`` (``CYCLEBENCH_MIN_CYCLES``)."""
     pegging: str = "manifold"
+    drift_compensation: str = "linear"
+    """``linear`` (the sensor zero's drift along the capture taken out within each cycle) or
+    ``none`` (each cycle's pegging level alone)."""
     max_capture_mb: float = DEFAULT_MAX_BYTES / 1024**2
     op_cell_margin_cells: float = OP_CELL_MARGIN
     """``op-set-point-mismatch``: how many grid cells a set point may lie outside its OP's cell
@@ -88,6 +91,7 @@ class CaptureConfig(dg.Config):
             resolution_deg=self.resolution_deg,
             min_cycles=self.min_cycles or settings.min_cycles,
             pegging=self.pegging,
+            drift_compensation=self.drift_compensation,
         )
 
 
@@ -721,7 +725,11 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
         )
         stats["n_cycles"].append(cycles.n_cycles)
         stats["flagged"].append(int(n - cycles.n_cycles))
-        return {"valid_cycles": cycles.n_cycles, "flagged_cycles": int(n - cycles.n_cycles)}
+        return {
+            "valid_cycles": cycles.n_cycles,
+            "flagged_cycles": int(n - cycles.n_cycles),
+            "peg_drift_bar_per_cycle": float(d["peg_drift_bar_per_cycle"]),
+        }
 
     step.finish = lambda: {
         "pressure_cycles": {

@@ -35,6 +35,10 @@ class CrankAngleConfig:
     """Half-width around each candidate TDC where pressure tells compression from exchange."""
     pegging: str = "manifold"
     """"manifold" (intake manifold pressure near intake BDC) or "polytropic" (two-point)."""
+    drift_compensation: str = "linear"
+    """"linear": the pegging offsets' trend along the capture (the sensor zero's drift) is taken
+    out within each cycle as a ramp through the pegging angle; "none": each cycle's offset alone
+    (its level), as before (``pipelines.bench.cycles.peg_drift_bar_per_cycle``)."""
     peg_window_deg: tuple[float, float] = (-185.0, -175.0)
     """Window (cycle angles) whose mean pressure is set to the intake manifold pressure."""
     polytropic_exponent: float = 1.37
@@ -59,6 +63,8 @@ class CrankAngleConfig:
             raise ValueError("resolution_deg must be positive and divide 720")
         if self.pegging not in ("manifold", "polytropic"):
             raise ValueError("pegging must be 'manifold' or 'polytropic'")
+        if self.drift_compensation not in ("linear", "none"):
+            raise ValueError("drift_compensation must be 'linear' or 'none'")
         if self.min_cycles < 1:
             raise ValueError("min_cycles must be >= 1")
 

@@ -33,7 +33,10 @@ from pipelines.bench.cycles import (
     _firing_parity,
     _flag_cycles,
     _mean_std_kernel,
+    drift_ramp_bar,
+    peg_drift_bar_per_cycle,
     peg_offsets_bar,
+    peg_reference_deg,
     resample_cycles,
 )
 from pipelines.bench.encoder import decode_encoder
@@ -102,6 +105,11 @@ def _finish(
     )
     cycles = raw_cycles  # pegged in place: no second copy of the cycle matrix
     cycles += offsets[:, None]
+    drift = (
+        peg_drift_bar_per_cycle(offsets, valid) if config.drift_compensation == "linear" else 0.0
+    )
+    if drift != 0.0:
+        cycles += drift_ramp_bar(crank, peg_reference_deg(config), drift)[None, :]
     mean = np.empty(crank.size)
     std = np.empty(crank.size)
     _mean_std_kernel(cycles, valid, mean, std)
@@ -120,6 +128,7 @@ def _finish(
         "n_cycles_complete": len(reasons),
         "n_cycles_flagged": len(reasons) - n_valid,
         "pegging": config.pegging,
+        "peg_drift_bar_per_cycle": drift,
         "pegged_bdc_pressure_bar": float(mean[sel].mean()),
         "intake_manifold_pressure_bar": measurement.intake_manifold_pressure_bar,
         "peak_pressure_bar": float(mean.max()),

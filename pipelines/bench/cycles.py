@@ -11,6 +11,9 @@ flags, pegging and the mean over the valid cycles (docs/method.md §5).
   O(grid points) instead of O(samples).
 - Pegging (:func:`peg_offsets_bar`): to the intake manifold pressure near intake BDC (default), or
   the polytropic two-point method (p V^n constant on compression, n = 1.37).
+- Drift compensation (:func:`peg_drift_bar_per_cycle`, :func:`drift_ramp_bar`): the pegging
+  offsets' trend along the capture is the sensor's zero drift; within each cycle it is taken out
+  as a ramp through the pegging angle, not only its level once per cycle.
 """
 
 from __future__ import annotations
@@ -171,6 +174,40 @@ def peg_offsets_bar(
     v1, v2 = cylinder_volume_m3(geometry, [a1, a2])
     r = (v1 / v2) ** config.polytropic_exponent
     return (p2 - r * p1) / (r - 1.0)
+
+
+def peg_reference_deg(config: CrankAngleConfig) -> float:
+    """The cycle angle at which a pegging offset sets the level: the middle of the manifold
+    window, or the middle of the two-point method's two angles."""
+    lo, hi = config.peg_window_deg if config.pegging == "manifold" else config.polytropic_points_deg
+    return 0.5 * (lo + hi)
+
+
+def peg_drift_bar_per_cycle(offsets_bar: FloatArray, valid: BoolArray) -> float:
+    """Least-squares slope of the per-cycle pegging offsets against the cycle's index over the
+    valid cycles [bar per cycle]: minus the sensor zero's drift per 720 deg.
+
+    Consecutive complete cycles are 720 deg apart (:func:`_complete_cycle_starts`), so the index
+    is time in cycles. A charge amplifier's drift is close to linear over a capture of seconds
+    (its input leakage and the insulation's drive a constant current into the range capacitor:
+    Randolph, SAE 900171; Brunt and Pond, SAE 970036, on pegging and drift): the trend of the
+    offsets is its rate, while a cycle's own offset also carries that cycle's scatter (noise,
+    the intake's pulsation), which a trend over every valid cycle averages down. 0 with fewer
+    than three valid cycles (no trend to tell from scatter)."""
+    index = np.flatnonzero(valid)
+    if index.size < 3:
+        return 0.0
+    slope, _ = np.polyfit(index.astype(np.float64), offsets_bar[index], 1)
+    return float(slope)
+
+
+def drift_ramp_bar(
+    crank_deg: FloatArray, reference_deg: float, drift_bar_per_cycle: float
+) -> FloatArray:
+    """The drift's part within a cycle, added after the cycle's pegging offset [bar]:
+    slope (phi - phi_ref) / 720, zero at the pegging angle phi_ref (so the pegged level there is
+    unchanged), linear drift compensation between consecutive cycles' pegging points."""
+    return drift_bar_per_cycle * (np.asarray(crank_deg, dtype=np.float64) - reference_deg) / 720.0
 
 
 # ----------------------------------------------------------------------------- cycles

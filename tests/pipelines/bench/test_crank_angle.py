@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -37,7 +38,10 @@ from pipelines.bench.tdc import (
 from pipelines.core.errors import BenchDataError
 from pipelines.core.geometry import cylinder_volume_m3
 
-SMALL = CrankAngleConfig(min_cycles=10)
+SMALL = CrankAngleConfig(min_cycles=10, drift_compensation="none")
+"""Each cycle pegged by its own offset alone: these tests compare single cycles between captures
+that differ by a flagged cycle, and the drift trend (fitted over the valid cycles) would move every
+cycle's ramp by its scatter, ~1e-4 bar; the drift compensation has its own tests below."""
 TDC_TOL_DEG = 0.1
 PEG_TOL_BAR = 0.05
 
@@ -564,3 +568,83 @@ def test_synthetic_capture_in_three_forms_gives_identical_cycles(
     assert cycles["tdms"].shape[0] >= 8
     np.testing.assert_array_equal(cycles["csv"], cycles["tdms"])
     np.testing.assert_array_equal(cycles["parquet"], cycles["tdms"])
+
+
+# ----------------------------------------------------------------------------- drift compensation
+
+DRIFT_BAR_PER_S = 0.5
+"""Ten times the synthetic bench's drift sd: 0.035 bar per cycle at 1690 rpm, 0.6 bar over the
+capture."""
+
+
+def _drifted(cap: KnownCapture, drift_bar: np.ndarray) -> KnownCapture:
+    return dataclasses.replace(cap, pressure=cap.pressure + drift_bar)
+
+
+def _net_imep_bar(pc) -> float:
+    """Net IMEP of the mean cycle by the trapezoidal rule over p dV (Heywood Eq. 2.19)."""
+    volume = cylinder_volume_m3(AJM, pc.crank_deg)
+    p = np.append(pc.mean_bar, pc.mean_bar[0])
+    v = np.append(volume, volume[0])
+    return float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v)) / AJM.displacement_m3)
+
+
+def test_a_linear_zero_drift_is_compensated(tmp_path: Path, fired: KnownCapture) -> None:
+    """A linear drift of the sensor zero moves every cycle's pegging offset by its rate per cycle:
+    the offsets' trend is fitted and its ramp taken out within each cycle, so the pegged cycles
+    of the drifting capture are those of the clean one (the trend is linear in the data), but
+    for the crank's 2 % speed ripple: a drift linear in time is not quite linear in angle within
+    a cycle, and that part (of the order of the ripple times the drift per cycle) stays. Each
+    cycle's level alone leaves the whole ramp in: the mean cycle then differs by the drift from
+    the pegging angle on, and its net IMEP by the ramp's work."""
+    m, c = _env(tmp_path)
+    t_s = np.arange(fired.pressure.size) * fired.sample_interval_s
+    drifted = _drifted(fired, DRIFT_BAR_PER_S * t_s)
+    linear = CrankAngleConfig(min_cycles=10)
+    clean = pressure_cycles_from_capture(_td(fired), m, c, config=linear)
+    compensated = pressure_cycles_from_capture(_td(drifted), m, c, config=linear)
+    per_cycle_bar = DRIFT_BAR_PER_S * 720.0 / (6.0 * fired.speed_rpm)
+    np.testing.assert_allclose(
+        compensated.cycles_bar,
+        clean.cycles_bar,
+        atol=0.02 * per_cycle_bar / 10,  # ripple 0.02
+    )
+    assert compensated.diagnostics["peg_drift_bar_per_cycle"] - clean.diagnostics[
+        "peg_drift_bar_per_cycle"
+    ] == pytest.approx(-per_cycle_bar, rel=1e-3)
+    plain = pressure_cycles_from_capture(_td(drifted), m, c, config=SMALL)
+    plain_clean = pressure_cycles_from_capture(_td(fired), m, c, config=SMALL)
+    gap = np.abs(plain.mean_bar - plain_clean.mean_bar).max()
+    # pegged at intake BDC (-180 deg): the ramp has grown by 540/720 of a cycle's drift at +360
+    assert gap == pytest.approx(0.75 * per_cycle_bar, rel=0.02)
+    imep_error = _net_imep_bar(compensated) / _net_imep_bar(clean) - 1.0
+    plain_error = _net_imep_bar(plain) / _net_imep_bar(plain_clean) - 1.0
+    assert abs(plain_error) > 1e-3
+    assert abs(imep_error) < abs(plain_error) / 50
+
+
+def test_a_curved_drift_is_reduced_and_no_drift_costs_nothing(
+    tmp_path: Path, fired: KnownCapture
+) -> None:
+    """A drift that slows along the capture (an amplifier's exponential approach, the same end
+    value as the linear one) is not a ramp: its trend is taken out, the curvature within a cycle
+    stays; the mean cycle is closer to the clean one than with each cycle's level alone. Without
+    any drift the fitted trend is the offsets' scatter, and the compensation moves the mean cycle
+    by far less than the sensor noise."""
+    m, c = _env(tmp_path)
+    t_s = np.arange(fired.pressure.size) * fired.sample_interval_s
+    tau_s = t_s[-1] / 2
+    curved = DRIFT_BAR_PER_S * t_s[-1] * (1 - np.exp(-t_s / tau_s)) / (1 - np.exp(-2.0))
+    drifted = _drifted(fired, curved)
+    linear = CrankAngleConfig(min_cycles=10)
+    clean = pressure_cycles_from_capture(_td(fired), m, c, config=linear)
+    plain_clean = pressure_cycles_from_capture(_td(fired), m, c, config=SMALL)
+    err_linear = np.abs(
+        pressure_cycles_from_capture(_td(drifted), m, c, config=linear).mean_bar - clean.mean_bar
+    ).max()
+    err_plain = np.abs(
+        pressure_cycles_from_capture(_td(drifted), m, c, config=SMALL).mean_bar
+        - plain_clean.mean_bar
+    ).max()
+    assert err_linear < 0.25 * err_plain
+    assert np.abs(clean.mean_bar - plain_clean.mean_bar).max() < 0.1 * fired.noise_bar

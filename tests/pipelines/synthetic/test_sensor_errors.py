@@ -165,11 +165,14 @@ def test_thermal_shock_costs_imep_and_is_seen_on_expansion(runs: dict) -> None:
 
 def test_charge_amplifier_drift_is_pegged_out(runs: dict) -> None:
     """A drift of 0.1 bar/s (twice the assumed sd) moves the per-cycle pegging offsets along the
-    capture (their spread is the drift over it) and leaves IMEP, CA50 and heat nearly unmoved."""
+    capture (their spread is the drift over it); the offsets' trend is taken out within each
+    cycle (pipelines.bench.cycles.drift_ramp_bar), so IMEP, CA50 and heat are nearly unmoved."""
     base, r = runs["ideal"], runs["drift"]
     duration_s = (N_CYCLES + 2) * 120.0 / 2280.0
     assert r["peg_spread"] == pytest.approx(base["peg_spread"] + 0.1 * duration_s, abs=0.03)
-    assert abs(r["imep"] / base["imep"] - 1) < 0.001
+    # the ramp within each cycle taken out by the drift compensation: 2.7e-4 of IMEP with each
+    # cycle's pegging level alone (drift_compensation = "none"), 0.7e-5 with it
+    assert abs(r["imep"] / base["imep"] - 1) < 5e-5
     assert abs(r["ca50"] - base["ca50"]) < 0.02
     assert abs(r["heat"] / base["heat"] - 1) < 0.003
 
@@ -179,7 +182,8 @@ def test_the_imep_error_is_the_sum_of_the_sensor_errors(runs: dict) -> None:
     same complete cycles, after blow-by: what the sensor sees), with the TDC written: the ideal
     sensor within 0.1 % (the crank-angle resampling, noise, ADC); with a gain error g, g; with a
     thermal shock (nominal or eight times it), the closed integral of the bench's own mean shock
-    (truth_cycles) over dV; with a drift, that of its ramp within one cycle: the net IMEP is
+    (truth_cycles) over dV; a drift adds nothing, its ramp within each cycle taken out by the
+    drift compensation (with each cycle's level alone, the ramp's own integral): the net IMEP is
     linear in the reading and blind to its pegging, so each error adds exactly
     (benchmarks/accuracy_imep.py decomposes the demo so)."""
     errors = {}
@@ -189,10 +193,7 @@ def test_the_imep_error_is_the_sum_of_the_sensor_errors(runs: dict) -> None:
         cyc = r["truth_cycles"].sort("crank_deg")
         phi = cyc["crank_deg"].to_numpy()
         shock = float(imep_bar(phi, cyc["sensor_thermal_shock_bar"].to_numpy() * 1e5, GEOMETRY))
-        # the drift within one cycle, d t with t = phi / (6 N): pegging removes its level only
-        ramp = t["charge_amplifier_drift_bar_per_s"] * phi / (6.0 * t["speed_mean_rpm"])
-        drift = float(imep_bar(phi, ramp * 1e5, GEOMETRY))
-        expected = truth * (1.0 + float(t["sensor_gain_error_pct"]) / 100.0) + shock + drift
+        expected = truth * (1.0 + float(t["sensor_gain_error_pct"]) / 100.0) + shock
         assert r["imep"] / expected - 1.0 == pytest.approx(0.0, abs=0.001), name
         errors[name] = r["imep"] / truth - 1.0
     assert errors["uncooled_thermal_shock"] < -0.05  # -8 % of IMEP, still the sum within 0.1 %
