@@ -19,7 +19,11 @@ the files it was built from: ``[relative path, size, mtime_ns]`` per file, the p
 warehouse root, the size and time those of the file as it was read. :func:`refresh_compacted`
 compares that manifest with a listing of the measurement files (``lstat`` only) and rewrites a
 compact file only when a measurement file was added, changed or removed; it deletes it when the
-campaign has no measurement file left. The merged file's manifest lists the campaign files the
+campaign has no measurement file left. A campaign file also carries its layout (:data:`ROWS_KEY`:
+each source's row count and schema), so a rewrite takes the rows of the unchanged measurement files
+from the old compact file and reads only the files added or changed (one new measurement in a
+campaign of 75: one file read, not 75); when the columns unified over the sources would come out
+otherwise (a source added, changed or removed moves or widens one), every file is read. The merged file's manifest lists the campaign files the
 same way and is refreshed after them, in the same call. The manifests are cached per process
 (keyed by the compact file's inode, size and mtime), so a refresh with nothing to do costs one
 ``stat`` per file (the first one in a process also reads each compact file's footer once).
@@ -37,6 +41,7 @@ PUT; a refresh that lost a race is rewritten by the next, whose manifest compari
 
 from __future__ import annotations
 
+import base64
 import fcntl
 import json
 import os
@@ -80,6 +85,9 @@ MERGED_FILE = "all_campaigns.parquet"
 MEASUREMENT_FILE = "data.parquet"
 COMPACTION_WORKERS = min(4, os.cpu_count() or 1)
 MANIFEST_KEY = b"cyclebench.compaction.sources"
+ROWS_KEY = b"cyclebench.compaction.rows"
+"""Key of a campaign compact file's layout: each source's row count and schema (the manifest's
+order), so that a rewrite takes the unchanged sources' rows from it (:func:`_read_incremental`)."""
 LOCK_FILE = ".warehouse.lock"
 _CAMPAIGN_PREFIX = "campaign="
 _MEASUREMENT_PREFIX = "measurement="
@@ -219,17 +227,125 @@ def compact_table(tables: Iterable[pa.Table]) -> pa.Table:
     """The rows of ``tables`` in order, columns unified by name (first appearance first; a column
     missing from a file is null there; null-typed or narrower columns widened, as DuckDB's
     ``union_by_name`` does)."""
-    plain = []
-    for table in tables:
-        schema = pa.schema([f.with_type(_plain_type(f.type)) for f in table.schema])
-        plain.append(table.cast(schema) if schema != table.schema else table)
-    return pa.concat_tables(plain, promote_options="permissive")
+    return pa.concat_tables([_plain(t) for t in tables], promote_options="permissive")
+
+
+def _plain(table: pa.Table) -> pa.Table:
+    """``table`` with its columns as :func:`compact_table` unifies them (no schema metadata)."""
+    schema = pa.schema([f.with_type(_plain_type(f.type)) for f in table.schema])
+    return table.cast(schema) if schema != table.schema else table
+
+
+def _layout_of(schemas: list[pa.Schema], rows: list[int]) -> bytes:
+    """:data:`ROWS_KEY`'s value for a compact file of sources of ``schemas`` and ``rows``: each
+    source's row count and (an index into the distinct ones) its schema, as Arrow serialises it."""
+    distinct: list[pa.Schema] = []
+    index = []
+    for schema in schemas:
+        found = next((i for i, s in enumerate(distinct) if s.equals(schema, True)), None)
+        if found is None:
+            distinct.append(schema)
+            found = len(distinct) - 1
+        index.append(found)
+    blobs = [base64.b64encode(s.serialize().to_pybytes()).decode() for s in distinct]
+    return json.dumps({"rows": rows, "schema": index, "schemas": blobs}).encode()
+
+
+Layout = dict[tuple[str, int, int | str], tuple[int, int, pa.Schema]]
+"""Source -> ``(offset of its first row in the compact file, rows, its own schema)``."""
+
+
+def _old_pieces(target: Path, sources: Manifest) -> tuple[pa.Table, Layout] | None:
+    """The compact file ``target`` as it is (opened without following a symlink) and, for each
+    of its sources also in ``sources`` (same path, size and mtime), where its rows lie in it and
+    its schema (:data:`ROWS_KEY`); None when it has no layout or none of its sources is kept."""
+    try:
+        fd = os.open(target, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:
+        return None
+    try:
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            buffer = pa.BufferReader(fh.read())
+        table = pq.read_table(buffer)
+        meta = table.schema.metadata or {}
+        old = [(str(p), int(s), int(t)) for p, s, t in json.loads(meta[MANIFEST_KEY])]
+        layout = json.loads(meta[ROWS_KEY])
+        rows = [int(n) for n in layout["rows"]]
+        schemas = [pa.ipc.read_schema(pa.py_buffer(base64.b64decode(b))) for b in layout["schemas"]]
+        of = [schemas[int(i)] for i in layout["schema"]]
+    except (OSError, KeyError, IndexError, ValueError, TypeError, pa.ArrowException):
+        return None
+    if not len(rows) == len(of) == len(old) or sum(rows) != table.num_rows or min(rows) < 0:
+        return None
+    wanted, where, offset = set(sources), {}, 0
+    for entry, n, schema in zip(old, rows, of, strict=True):
+        if entry in wanted:
+            where[entry] = (offset, n, schema)
+        offset += n
+    return (table.replace_schema_metadata(None), where) if where else None
+
+
+def _read_all(root: Path, sources: Manifest) -> tuple[list[pa.Table], list[tuple[str, int, int]]]:
+    tables, manifest = [], []
+    for relative, _, _ in sources:
+        read = _read_source(root, relative)
+        if read is not None:
+            tables.append(_plain(read[0]))
+            manifest.append(read[1])
+    return tables, manifest
+
+
+def _read_incremental(
+    root: Path, target: Path, sources: Manifest
+) -> tuple[pa.Table, list[pa.Schema], list[int], list[tuple[str, int, int]]] | None:
+    """The compact table of ``sources`` as :func:`compact_table` of every file gives it, the rows
+    of the sources the compact file ``target`` holds unchanged sliced out of it and only the
+    others read; with each source's schema and rows, and the manifest. None when that would not
+    be the same table: no layout in ``target``, or the columns unified over the sources now
+    (their order, their types) are not the compact file's (a source's rows in it are its own
+    columns set into those)."""
+    old = _old_pieces(target, sources)
+    if old is None:
+        return None
+    table, where = old
+    pieces, schemas, rows, manifest = [], [], [], []
+    for entry in sources:
+        if entry in where:
+            offset, n, schema = where[entry]
+            pieces.append(table.slice(offset, n))
+        else:
+            read = _read_source(root, entry[0])
+            if read is None:
+                continue  # removed meanwhile: as _read_all
+            fresh = _plain(read[0])
+            pieces.append(fresh)
+            entry, n, schema = read[1], fresh.num_rows, fresh.schema
+        schemas.append(schema)
+        rows.append(n)
+        manifest.append(entry)
+    if not pieces:
+        return None
+    try:
+        unified = pa.unify_schemas(schemas, promote_options="permissive")
+    except (pa.ArrowException, TypeError, ValueError):
+        return None
+    if not unified.equals(table.schema, check_metadata=True):
+        return None
+    compact = pa.concat_tables(pieces, promote_options="permissive")
+    if not compact.schema.equals(unified, check_metadata=True):
+        return None
+    return compact, schemas, rows, manifest
 
 
 def _write_compact(
     root: Path, target: Path, sources: Manifest, artefact: str, campaign: str
 ) -> CompactionChange:
-    """Write ``target`` from the files of ``sources`` (or remove it when there are none)."""
+    """Write ``target`` from the files of ``sources`` (or remove it when there are none). A
+    measurement file added or changed in a campaign of many costs one read of the old compact
+    file and of that file, not of every file (:func:`_read_incremental`); the table written is
+    the same."""
     if not sources:
         target.unlink(missing_ok=True)
         if campaign:
@@ -238,16 +354,19 @@ def _write_compact(
             except OSError:
                 pass
         return CompactionChange(artefact, campaign, target, "removed", 0, 0)
-    tables, manifest = [], []
-    for relative, _, _ in sources:
-        read = _read_source(root, relative)
-        if read is not None:
-            tables.append(read[0])
-            manifest.append(read[1])
-    if not tables:
-        return _write_compact(root, target, (), artefact, campaign)
-    table = compact_table(tables)
-    table = table.replace_schema_metadata({MANIFEST_KEY: json.dumps(manifest).encode()})
+    read = _read_incremental(root, target, sources) if campaign else None
+    if read is not None:
+        table, schemas, rows, manifest = read
+    else:
+        tables, manifest = _read_all(root, sources)
+        if not tables:
+            return _write_compact(root, target, (), artefact, campaign)
+        table = compact_table(tables)
+        schemas, rows = [t.schema for t in tables], [t.num_rows for t in tables]
+    meta = {MANIFEST_KEY: json.dumps(manifest).encode()}
+    if campaign:  # where each source's rows are, for the next rewrite
+        meta[ROWS_KEY] = _layout_of(schemas, rows)
+    table = table.replace_schema_metadata(meta)
     write_parquet_atomic(table, target)
     st = os.lstat(target)
     with _cache_lock:  # the next refresh in this process need not read the footer back

@@ -5,6 +5,7 @@ files themselves."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -26,7 +27,7 @@ from assets.storage.compaction import (
     MERGED_FILE,
     refresh_compacted,
 )
-from assets.storage.files import partition_folder, write_partition
+from assets.storage.files import DIGEST_KEY, partition_folder, write_partition
 from pipelines.synthetic.campaign import paper_operating_points, write_synthetic_campaign
 
 SQL_DIR = Path(__file__).resolve().parents[2] / "sql"
@@ -426,3 +427,121 @@ def test_real_warehouse_views_unchanged_by_compaction(tmp_path: Path) -> None:
     assert refresh_compacted(wh) == [], "the pipeline left the compact files fresh"
     report = warehouse_views.rebuild_views(wh)
     assert_same_views(wh, report["artefacts"] + report["questions"])
+
+
+def rows(campaign: str, measurement: str, values: list[float]) -> pl.DataFrame:
+    return pl.DataFrame(
+        {
+            "campaign": [campaign] * len(values),
+            "measurement": [measurement] * len(values),
+            "cycle": list(range(len(values))),
+            "value": values,
+        }
+    )
+
+
+def same_table(got: pa.Table, want: pa.Table) -> bool:
+    """Equal columns and rows, and equal metadata but the digest (of the chunks' layout too)."""
+    meta = [{k: v for k, v in t.schema.metadata.items() if k != DIGEST_KEY} for t in (got, want)]
+    return got.equals(want) and meta[0] == meta[1]
+
+
+def rebuilt_from_scratch(root: Path, artefact: str, campaign: str) -> pa.Table:
+    """The compact file as a refresh from every measurement file writes it (the old one gone)."""
+    path = compact_path(root, artefact, campaign)
+    kept = path.read_bytes()
+    path.unlink()
+    compaction._manifest_cache.clear()
+    refresh_compacted(root, campaigns={campaign}, artefacts=(artefact,))
+    table = pq.read_table(path)
+    path.write_bytes(kept)
+    return table
+
+
+def test_a_rewrite_reads_only_the_files_added_or_changed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    for i, m in enumerate(("m1", "m2", "m3", "m4")):
+        write(tmp_path, "heat_release", f"c1/{m}", rows("c1", m, [i + 0.5, i + 0.25, -i * 1e-17]))
+    refresh_compacted(tmp_path)
+    read: list[str] = []
+    real = compaction._read_source
+    monkeypatch.setattr(
+        compaction, "_read_source", lambda root, rel: read.append(rel) or real(root, rel)
+    )
+    write(tmp_path, "heat_release", "c1/m0", rows("c1", "m0", [7.0]))  # added, first in order
+    write(tmp_path, "heat_release", "c1/m3", rows("c1", "m3", [3.0, 3.5]))  # changed
+    (tmp_path / "heat_release/campaign=c1/measurement=m2/data.parquet").unlink()  # removed
+    write(tmp_path, "heat_release", "c1/m5", rows("c1", "m5", [5.0]).head(0))  # added, no rows
+    (change,) = refresh_compacted(tmp_path)
+    assert (change.files, change.rows) == (5, 1 + 3 + 2 + 3 + 0)
+    assert sorted(read) == [
+        f"heat_release/campaign=c1/measurement={m}/data.parquet" for m in ("m0", "m3", "m5")
+    ], "the unchanged measurements' rows come from the old compact file"
+    got = pq.read_table(compact_path(tmp_path, "heat_release", "c1"))
+    monkeypatch.setattr(compaction, "_read_source", real)
+    want = rebuilt_from_scratch(tmp_path, "heat_release", "c1")
+    assert same_table(got, want), "the same table, the same manifest"
+    assert pl.from_arrow(got)["measurement"].to_list() == [
+        "m0", "m1", "m1", "m1", "m3", "m3", "m4", "m4", "m4"
+    ]  # fmt: skip
+    assert refresh_compacted(tmp_path) == []
+
+
+def test_a_new_column_is_compacted_from_every_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    for m in ("m1", "m2"):
+        write(tmp_path, "heat_release", f"c1/{m}", rows("c1", m, [1.0, 2.0]))
+    refresh_compacted(tmp_path)
+    wider = rows("c1", "m3", [3.0]).with_columns(pl.lit(1.5).alias("extra"))
+    write(tmp_path, "heat_release", "c1/m3", wider)
+    read: list[str] = []
+    real = compaction._read_source
+    monkeypatch.setattr(
+        compaction, "_read_source", lambda root, rel: read.append(rel) or real(root, rel)
+    )
+    refresh_compacted(tmp_path)
+    assert len(read) == 1 + 3, "the new file read, then, the columns changed, every file"
+    path = compact_path(tmp_path, "heat_release", "c1")
+    table = pq.read_table(path)
+    assert table.column_names == ["campaign", "measurement", "cycle", "value", "extra"]
+    assert table["extra"].to_pylist() == [None] * 4 + [1.5]
+    for m, frame in (
+        ("m0", rows("c1", "m0", [4.0])),
+        ("m4", wider.with_columns(pl.lit(2).alias("extra"))),
+    ):
+        read.clear()  # the columns as they are (an int column widened to the double): one file read
+        write(tmp_path, "heat_release", f"c1/{m}", frame)
+        refresh_compacted(tmp_path)
+        assert len(read) == 1, m
+    read.clear()
+    write(tmp_path, "heat_release", "c1/m0", rows("c1", "m0", [4.0]).drop("cycle"))
+    refresh_compacted(tmp_path)  # first in order, it moves its columns: every file read
+    assert len(read) == 1 + 5
+    monkeypatch.setattr(compaction, "_read_source", real)
+    got = pq.read_table(path)
+    assert got.column_names == ["campaign", "measurement", "value", "cycle", "extra"]
+    assert same_table(got, rebuilt_from_scratch(tmp_path, "heat_release", "c1"))
+
+
+def test_a_compact_file_with_a_wrong_layout_is_rebuilt(tmp_path: Path) -> None:
+    for m in ("m1", "m2"):
+        write(tmp_path, "heat_release", f"c1/{m}", rows("c1", m, [1.0, 2.0]))
+    refresh_compacted(tmp_path)
+    path = compact_path(tmp_path, "heat_release", "c1")
+    table = pq.read_table(path)
+    layout = json.loads(table.schema.metadata[compaction.ROWS_KEY])
+    assert layout["rows"] == [2, 2] and layout["schema"] == [0, 0]
+    sources = compaction.read_manifest(path)
+    for rows_, ok in (([1, 3], True), ([1, 2], False), ([4], False), ([-1, 5], False)):
+        meta = {**table.schema.metadata, compaction.ROWS_KEY: json.dumps({**layout, "rows": rows_})}
+        pq.write_table(table.replace_schema_metadata(meta), path)
+        assert (compaction._old_pieces(path, sources) is not None) is ok, rows_
+    meta[compaction.ROWS_KEY] = b"not json"
+    pq.write_table(table.replace_schema_metadata(meta), path)
+    assert compaction._old_pieces(path, sources) is None
+    write(tmp_path, "heat_release", "c1/m3", rows("c1", "m3", [3.0]))
+    refresh_compacted(tmp_path)
+    got = pq.read_table(path)
+    assert same_table(got, rebuilt_from_scratch(tmp_path, "heat_release", "c1"))
