@@ -24,6 +24,7 @@ the compacted artefacts' views over their compact files there too.
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from collections.abc import Mapping
@@ -113,12 +114,25 @@ def view_source(root: Path, name: str) -> str:
     return f"read_parquet({sql_literal(pattern)}, union_by_name = true, hive_partitioning = false)"
 
 
+_views_seen: dict[str, tuple[tuple[int, int, int, int], frozenset[str]]] = {}
+
+
 def existing_views(db_path: Path) -> set[str]:
-    if not db_path.exists():
+    """The views in the view file ``db_path`` (empty if there is none or it cannot be opened);
+    remembered per process by the file's (device, inode, size, mtime_ns): the view file is only
+    ever replaced whole (:func:`rebuild_views`), so the same identity holds the same views, and
+    each asset output that asks (:func:`ensure_view`) no longer opens the file."""
+    try:
+        st = os.stat(db_path)
+    except OSError:
         return set()
+    key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    seen = _views_seen.get(str(db_path))
+    if seen is not None and seen[0] == key:
+        return set(seen[1])
     try:
         with duckdb.connect(str(db_path), read_only=True) as con:
-            return {
+            names = {
                 r[0]
                 for r in con.execute(
                     "SELECT view_name FROM duckdb_views() WHERE NOT internal"
@@ -126,6 +140,8 @@ def existing_views(db_path: Path) -> set[str]:
             }
     except duckdb.Error:
         return set()
+    _views_seen[str(db_path)] = (key, frozenset(names))
+    return names
 
 
 def rebuild_views(base_path: object, sql_dir: Path = SQL_DIR) -> dict[str, list[str]]:

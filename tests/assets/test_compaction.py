@@ -545,3 +545,25 @@ def test_a_compact_file_with_a_wrong_layout_is_rebuilt(tmp_path: Path) -> None:
     refresh_compacted(tmp_path)
     got = pq.read_table(path)
     assert same_table(got, rebuilt_from_scratch(tmp_path, "heat_release", "c1"))
+
+
+def test_the_view_names_are_read_again_only_when_the_view_file_is_replaced(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    db = tmp_path / "warehouse.duckdb"
+    assert warehouse_views.existing_views(db) == set()
+    write(tmp_path, "emissions", "c1/m1", row("c1", "m1", 1.0))
+    warehouse_views.rebuild_views(tmp_path)
+    opened: list[str] = []
+    real = duckdb.connect
+    monkeypatch.setattr(
+        warehouse_views.duckdb, "connect", lambda *a, **k: opened.append(a[0]) or real(*a, **k)
+    )
+    assert "emissions" in warehouse_views.existing_views(db)
+    assert "heat_release" not in warehouse_views.existing_views(db)
+    assert len(opened) == 1, "the second look is remembered"
+    write(tmp_path, "heat_release", "c1/m1", row("c1", "m1", 1.0))
+    warehouse_views.ensure_view(tmp_path, "heat_release")  # rebuilt: a new file
+    assert {"emissions", "heat_release"} <= warehouse_views.existing_views(db)
+    db.unlink()
+    assert warehouse_views.existing_views(db) == set()
