@@ -35,6 +35,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 RUNS = """{ runsOrError(limit: 200) { ... on Runs { results {
   runId jobName status creationTime startTime endTime tags { key value } } } } }"""
+ENDED_AFTER = """query($after: Float!) { runsOrError(filter: {createdAfter: $after,
+  statuses: [SUCCESS, FAILURE]}, limit: 20) { ... on Runs { results {
+  runId jobName status creationTime startTime endTime } } } }"""
+POLL_S = 1.0
+"""How often the benchmark asks the webserver while a run goes on: each question costs the
+webserver CPU on the two cores the run needs (the figures are Dagster's own run times, so the
+interval changes when the benchmark sees the end, not the latency it prints)."""
 START = """mutation($s: SensorSelector!) { startSensor(sensorSelector: $s) { __typename } }"""
 TICKS = """query($s: SensorSelector!) { sensorOrError(sensorSelector: $s) { ... on Sensor {
   sensorState { ticks(limit: 5) { status runIds timestamp } } } } }"""
@@ -60,7 +67,7 @@ def wait(what: str, until, timeout_s: float = 600):
                 return value
         except OSError:
             pass
-        time.sleep(0.5)
+        time.sleep(POLL_S)
     raise SystemExit(f"{what}: not within {timeout_s} s")
 
 
@@ -125,14 +132,14 @@ def main() -> int:
         shutil.copystat(source / "pressure.tdms", pressure)  # its time kept, as the others'
 
         def finished(job: str, after: float):
-            for run in graphql(url, RUNS)["runsOrError"]["results"]:
+            ended = graphql(url, ENDED_AFTER, {"after": after - 1})["runsOrError"]["results"]
+            for run in ended:  # the runs ended since, newest first: one question, few rows
                 if (
                     run["jobName"] == job
                     and run["runId"] not in before
                     and run["creationTime"] >= after
                 ):
-                    if run["status"] in ("SUCCESS", "FAILURE"):
-                        return run
+                    return run
             return None
 
         bench = wait(
