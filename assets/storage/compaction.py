@@ -19,11 +19,12 @@ the files it was built from: ``[relative path, size, mtime_ns]`` per file, the p
 warehouse root, the size and time those of the file as it was read. :func:`refresh_compacted`
 compares that manifest with a listing of the measurement files (``lstat`` only) and rewrites a
 compact file only when a measurement file was added, changed or removed; it deletes it when the
-campaign has no measurement file left. A campaign file also carries its layout (:data:`ROWS_KEY`:
-each source's row count and schema), so a rewrite takes the rows of the unchanged measurement files
-from the old compact file and reads only the files added or changed (one new measurement in a
-campaign of 75: one file read, not 75); when the columns unified over the sources would come out
-otherwise (a source added, changed or removed moves or widens one), every file is read. The merged file's manifest lists the campaign files the
+campaign has no measurement file left. A local campaign file also carries its layout
+(:data:`ROWS_KEY`: each source's row count and schema), so a rewrite takes the rows of the
+unchanged measurement files from the old compact file and reads only the files added or changed
+(one new measurement in a campaign of 75: one file read, not 75); when the columns unified over
+the sources would come out otherwise (a source added, changed or removed moves or widens one),
+every file is read. The merged file's manifest lists the campaign files the
 same way and is refreshed after them, in the same call. The manifests are cached per process
 (keyed by the compact file's inode, size and mtime), so a refresh with nothing to do costs one
 ``stat`` per file (the first one in a process also reads each compact file's footer once).
