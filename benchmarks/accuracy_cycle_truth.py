@@ -1,6 +1,7 @@
 """The cycle's g/km against the engine's truth, second by second, on three vehicles.
 
     .venv/bin/python benchmarks/accuracy_cycle_truth.py [--warehouse DIR] [--fuels DF100,DF70]
+        [--wanted-u-pct 5] [--max-budget-points 14]
 
 Truth: the synthetic bench's forward model tabulated per fuel
 (``pipelines/data/engine_map/synthetic_<fuel>.csv``) integrated over every second of the vehicle's
@@ -16,6 +17,14 @@ median relative u of each species over its fired measurements; without it 2 % of
 systematic). With ``--warehouse`` the demo vehicle's rates are the warehouse's measured ones: the grid
 OPs', and the plan's added points' too when the demo measured them (``cyclebench demo`` measures
 its ``test_plan``).
+
+A second round where the stated u asks for it (the lab's step after measuring the plan): when a
+vehicle's NOx u (k = 1, as the estimate states it, never the truth) is above ``--wanted-u-pct``
+on any fuel, the plan is extended by one fill point at a time (the plan with one more fill point
+and one more in the budget: its first points are the same, so the measured ones stay) until the
+stated u is within it or ``--max-budget-points`` is reached; those rows are labelled
+``plan + N fill``. Not with a warehouse's own measurements (the demo's added points would need
+measuring).
 
 Printed per vehicle and fuel and species: truth, headline (``cycle_results_by_fuel``), its
 error, u (k = 1) with its instrument and model parts, the paper's time-share estimate and its
@@ -231,10 +240,58 @@ def _markdown(table: pl.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def nox_u_pct(rows: list[dict[str, object]]) -> float:
+    """The largest NOx u (k = 1, %) the estimate states over the fuels of ``rows``."""
+    return max(float(r["u_pct"]) for r in rows if r["species"] == "nox")  # type: ignore[arg-type]
+
+
+def second_round(
+    tag: str,
+    v: Vehicle,
+    trace: pl.DataFrame,
+    ops: pl.DataFrame,
+    plan: pl.DataFrame,
+    plan_rows: list[dict[str, object]],
+    grid: pl.DataFrame,
+    fuels: list[str],
+    rel_u: dict[str, tuple[float, float]],
+    args: argparse.Namespace,
+) -> list[dict[str, object]]:
+    """The rows of the plan extended by fill points while the stated NOx u is above the wanted
+    (module docstring); none when the plan's is within it."""
+    fills = int((plan["role"] == "fill").sum())
+    budget = plan.height - ops.height
+    rows = plan_rows
+    while nox_u_pct(rows) > args.wanted_u_pct and budget < args.max_budget_points:
+        fills, budget = fills + 1, budget + 1
+        more = plan_test_points(
+            trace,
+            ops,
+            v.engine.idle_speed_rpm,
+            budget_points=budget,
+            fill_points=fills,
+            max_torque_nm=v.engine.max_torque_nm,
+        )
+        if more["op"].to_list()[: plan.height] != plan["op"].to_list():
+            raise RuntimeError("the extended plan does not begin with the measured plan")
+        added = more.filter(pl.col("role") != "grid")
+        rates = forward_measurements(added, fuels, rel_u).with_columns(
+            campaign=pl.lit(grid["campaign"][0])
+        )
+        label = f"{tag}, plan + {budget - (plan.height - ops.height)} fill"
+        rows = table_rows(
+            label, trace, ops, pl.concat([grid, rates], how="diagonal_relaxed"), fuels
+        )
+        print(f"{v.name}: {more.height} points, stated NOx u {nox_u_pct(rows):.2f} %", flush=True)
+    return [] if rows is plan_rows else rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--warehouse", type=Path, default=None, help="a demo warehouse")
     ap.add_argument("--fuels", default="DF100,DF70")
+    ap.add_argument("--wanted-u-pct", type=float, default=5.0, help="the second round's NOx u")
+    ap.add_argument("--max-budget-points", type=int, default=14, help="the second round's budget")
     args = ap.parse_args()
     fuels = args.fuels.split(",")
     started = time.perf_counter()
@@ -245,7 +302,9 @@ def main() -> None:
         for label, v in vehicles(Path(tmp)).items():
             trace = vehicle_engine_trace(v)
             ops = bench_grid_operating_points(trace, v.bench)
-            plan = plan_test_points(trace, ops, v.engine.idle_speed_rpm)
+            plan = plan_test_points(
+                trace, ops, v.engine.idle_speed_rpm, max_torque_nm=v.engine.max_torque_nm
+            )
             plans.append(plan.with_columns(vehicle=pl.lit(label)))
             added = plan.filter(pl.col("role") != "grid")
             measured_added = pl.DataFrame()
@@ -265,7 +324,10 @@ def main() -> None:
                     campaign=pl.lit(grid["campaign"][0])  # one campaign: the grid's
                 )
             with_plan = pl.concat([grid, added_rates], how="diagonal_relaxed")
-            rows += table_rows(f"{tag}, plan", trace, ops, with_plan, fuels)
+            plan_rows = table_rows(f"{tag}, plan", trace, ops, with_plan, fuels)
+            rows += plan_rows
+            if not measured_added.height:
+                rows += second_round(tag, v, trace, ops, plan, plan_rows, grid, fuels, rel_u, args)
     table = pl.DataFrame(rows)
     with pl.Config(tbl_rows=200, tbl_cols=30, tbl_width_chars=300, float_precision=3):
         print(pl.concat(plans).select("vehicle", pl.exclude("vehicle")))

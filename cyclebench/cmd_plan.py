@@ -1,14 +1,17 @@
 """``cyclebench plan``: the test plan for a vehicle, before any bench test.
 
     cyclebench plan --vehicle FILE [--budget-points N] [--fill-points N] [--target-work-pct X]
-                    [--out FILE.toml]
+                    [--target-u-pct X] [--out FILE.toml]
 
 The vehicle's WLTC, gear shift, engine trace and grid OPs (as ``cyclebench run`` does them),
 then :func:`pipelines.cycle.bench_plan.plan_test_points`: the grid OPs p1..pN, an idle point and
 high-power points until the measured points hold ``--target-work-pct`` of the positive engine work
 (default 90) or ``--budget-points`` points are added (default 10), then ``--fill-points`` fill
-points where the estimate's model variance falls most (default 4, within the budget). Prints the
-plan; with ``--out``
+points where the estimate's model variance falls most (default 4, within the budget), and with
+``--target-u-pct`` more fill points while the expected NOx model u on a prior (a Willans fuel line
+and Zeldovich NO: the module's docstring) is above it, within the budget. The plan is a sequence:
+with more fill points its first points are the same, so points added after measuring (when the
+measured u is above what is wanted) extend the measured plan. Prints the plan; with ``--out``
 writes it as a campaign template (the synthetic bench's template with the plan's
 ``[[operating_points]]``), which ``cyclebench synth --template FILE.toml`` measures and a real bench
 reads the same way.
@@ -57,6 +60,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             target_work_pct=args.target_work_pct,
             budget_points=args.budget_points,
             fill_points=args.fill_points,
+            target_u_pct=args.target_u_pct,
+            max_torque_nm=v.engine.max_torque_nm,
         )
     except ValueError as exc:  # an option outside its rule (--target-work-pct above 100)
         print(f"cyclebench plan: {exc}", file=sys.stderr)
@@ -67,6 +72,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(plan)
     held = float(plan["held_work_pct"][-1])
     print(f"the measured points hold {held:.1f} % of the positive engine work")
+    expected = float(plan["expected_nox_model_u_pct"][-1])
+    print(f"expected NOx model u on the prior: {expected:.1f} % (an expectation, not a bound)")
     if out is not None:
         from assets.storage.files import atomic_path
 
@@ -99,6 +106,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         type=option(Number(0.0, strict=True)),
         default=90.0,
         help="share of the positive engine work the measured points must hold (default 90)",
+    )
+    p.add_argument(
+        "--target-u-pct",
+        type=option(Number(0.0, strict=True)),
+        default=None,
+        help="then more fill points while the prior's expected NOx model u is above this "
+        "(within the budget; default: none)",
     )
     p.add_argument("--out", default=None, help="write the plan as a campaign template TOML")
     p.set_defaults(func=cmd_plan)

@@ -49,7 +49,34 @@ the cells' seconds included, as :mod:`pipelines.exhaust.cycle_results` estimates
 d(g/km)/d(rate_i) = effective_seconds / d. ``expected_u_share_pct``: the share of point i in
 sum_j (effective_seconds_j P_j)^2, the share of the independent (random) instrument variance of
 the g/km if each rate's uncertainty is proportional to its power (a rate roughly proportional to
-load, as fuel is by the Willans line); an expectation before measuring, not a budget.
+load, as fuel is by the Willans line); an expectation before measuring, not a budget. It stands
+for fuel and CO2 (the linear estimate). ``expected_nox_u_share_pct``: the same for NOx, in the
+log-space estimate's weights (the delta method's J_kj = m_hat_k H_kj / r_j of
+:func:`pipelines.core.cycle_estimate.log_space_estimate`; with u_j proportional to r_j the point's
+term is (sum_k m_hat_k H_kj)^2), m_hat the prior's NOx rate below.
+
+**The expected NOx model u before measuring** (``expected_nox_model_u_pct``, cumulative like
+``held_work_pct``: with this point and every point above it). The estimate's own model u
+(:func:`pipelines.core.cycle_estimate.loo_scaled_model_u`, log space: t factor, theta from the
+leave-one-out errors of ln r, each second weighted by its rate) computed on the rates of a prior
+(:func:`prior_nox_rate`) at the plan's points and the cycle's seconds, over the prior's estimated
+cycle sum: what the estimate would state if the engine were the prior. The prior is what a lab
+knows before measuring, from published orders of magnitude, not this engine's map:
+
+- fuel per second on a Willans line in torque, m_f ~ n (T + T_f) (Guzzella & Sciarretta,
+  *Vehicle Propulsion Systems*, Springer, on engine models), the friction torque T_f a tenth of
+  the maximum torque (an fmep of 1.5-2 bar against a full-load bmep of 18-20 bar of a
+  turbocharged diesel: Heywood, *Internal Combustion Engine Fundamentals*, 1988, ch. 13 and 15);
+- NOx per fuel at the Zeldovich rate exp(-69 090 K / T_b) (Heywood §11.2, Eq. 11.8), the
+  burned-gas temperature T_b rising linearly with the fuel per cycle phi = (T + T_f) / (T_max +
+  T_f) from 2300 K at no load to 2700 K at full load (assumed: the order of the adiabatic flame
+  temperature of diesel fuel in air, Heywood ch. 3): NOx per fuel about 50-fold from no load to
+  full load, the rate convex in load.
+
+``target_u_pct``: fill points beyond ``fill_points``, each by the same greedy step, while the
+expected NOx model u is above the target, within the budget. It is an expectation on the prior,
+not a bound on the u the measured points will show: the prior has no knee that a real map may
+have (docs/operating_points.md: on the class-2 van the measured u is larger than the prior's).
 """
 
 from __future__ import annotations
@@ -59,7 +86,12 @@ import numpy.typing as npt
 import polars as pl
 from scipy.spatial import ConvexHull, QhullError
 
-from pipelines.core.cycle_estimate import inside_hull, smoother_matrix, sum_error_form
+from pipelines.core.cycle_estimate import (
+    inside_hull,
+    loo_scaled_model_u,
+    smoother_matrix,
+    sum_error_form,
+)
 from pipelines.cycle.clustering import sampling_frequency_hz
 from pipelines.cycle.coverage import positive_power_kw, second_modes, seconds_per_operating_point
 
@@ -71,6 +103,12 @@ DEFAULT_BUDGET_POINTS = 10
 """At most this many points beyond the grid OPs (idle and fill points included)."""
 DEFAULT_FILL_POINTS = 4
 """Fill points after the target is reached, within the budget (module docstring)."""
+PRIOR_FRICTION_TORQUE_FRACTION = 0.1
+"""The prior's friction torque over the maximum torque (module docstring: fmep / bmep)."""
+PRIOR_BURNED_GAS_K = (2300.0, 2700.0)
+"""The prior's burned-gas temperature at no load and at full load [K] (module docstring)."""
+ZELDOVICH_ACTIVATION_K = 69090.0
+"""The activation temperature of N2 + O -> NO, the rate-limiting step (Heywood Eq. 11.8)."""
 FILL_QUERY_STEP = 1.0 / 30.0
 FILL_CANDIDATE_STEP = 1.0 / 12.0
 """The fill step's resolution in the normalised coordinates (each axis over the points'
@@ -86,10 +124,12 @@ PLAN_COLUMNS: tuple[str, ...] = (
     "cycle_seconds",
     "effective_seconds",
     "expected_u_share_pct",
+    "expected_nox_u_share_pct",
     "held_work_pct",
+    "expected_nox_model_u_pct",
 )
-"""The plan's columns; ``held_work_pct`` is cumulative: the work held by this point and every
-point above it."""
+"""The plan's columns; ``held_work_pct`` and ``expected_nox_model_u_pct`` are cumulative: with
+this point and every point above it."""
 
 
 def _power_kw(speed_rpm: FloatArray, torque_nm: FloatArray) -> FloatArray:
@@ -116,6 +156,42 @@ def held_work_pct(
     return 100.0 * float(power_kw[in_cell | inside].sum()) / total
 
 
+def prior_nox_rate(
+    speed_rpm: npt.ArrayLike, power_kw: npt.ArrayLike, max_torque_nm: float
+) -> FloatArray:
+    """The prior's NOx rate at (speed, power), up to a constant factor (module docstring):
+    n phi exp(E / T_full - E / T_b), phi = (T + T_f) / (T_max + T_f) the fuel per cycle, T_b
+    from 2300 K (phi = 0) to 2700 K (phi = 1), E the Zeldovich activation temperature; 1 per rpm
+    at full load. Only its shape enters a relative u."""
+    n = np.asarray(speed_rpm, dtype=np.float64)
+    torque = np.asarray(power_kw, dtype=np.float64) * 30e3 / np.pi / np.maximum(n, 1.0)
+    friction = PRIOR_FRICTION_TORQUE_FRACTION * max_torque_nm
+    phi = np.maximum(torque + friction, 0.0) / (max_torque_nm + friction)
+    t_low, t_full = PRIOR_BURNED_GAS_K
+    t_b = t_low + (t_full - t_low) * phi
+    return n * phi * np.exp(ZELDOVICH_ACTIVATION_K * (1.0 / t_full - 1.0 / t_b))
+
+
+def expected_nox_model_u_pct(
+    point_speed_rpm: FloatArray,
+    point_power_kw: FloatArray,
+    query_speed_rpm: FloatArray,
+    query_power_kw: FloatArray,
+    max_torque_nm: float,
+) -> float:
+    """100 u_model / E of the log-space NOx estimate on the prior's rates (module docstring):
+    :func:`pipelines.core.cycle_estimate.loo_scaled_model_u` over the queries' estimated sum
+    exp(H ln r). NaN when the points give too few degrees of freedom for the model u."""
+    r = prior_nox_rate(point_speed_rpm, point_power_kw, max_torque_nm)
+    u = loo_scaled_model_u(
+        point_speed_rpm, point_power_kw, r, query_speed_rpm, query_power_kw, log_space=True
+    )
+    if not np.isfinite(u):
+        return float("nan")
+    h = smoother_matrix(point_speed_rpm, point_power_kw, query_speed_rpm, query_power_kw)
+    return 100.0 * u / float(np.exp(h @ np.log(r)).sum())
+
+
 def _hull_vertices(
     rows: npt.NDArray[np.intp], speed_rpm: FloatArray, power_kw: FloatArray
 ) -> npt.NDArray[np.intp]:
@@ -139,19 +215,25 @@ def plan_test_points(
     target_work_pct: float = DEFAULT_TARGET_WORK_PCT,
     budget_points: int = DEFAULT_BUDGET_POINTS,
     fill_points: int = DEFAULT_FILL_POINTS,
+    target_u_pct: float | None = None,
+    max_torque_nm: float | None = None,
 ) -> pl.DataFrame:
     """The test plan (module docstring): the grid OPs, idle, high-power points until the
-    target or the budget, then ``fill_points`` fill points within the budget;
+    target or the budget, then ``fill_points`` fill points within the budget, and with
+    ``target_u_pct`` more while the prior's expected NOx model u is above it, within the budget;
     :data:`PLAN_COLUMNS`, one row per point in measurement order.
 
     ``trace``: the ``engine_trace`` artefact; ``grid_ops``: the ``operating_points`` one (``op,
-    engine_speed_rpm, engine_torque_nm, share_pct`` and the cell bounds)."""
+    engine_speed_rpm, engine_torque_nm, share_pct`` and the cell bounds); ``max_torque_nm``: the
+    engine's, for the prior (default: the trace's largest torque)."""
     if budget_points < 0:
         raise ValueError(f"budget_points must be at least 0, got {budget_points}")
     if fill_points < 0:
         raise ValueError(f"fill_points must be at least 0, got {fill_points}")
     if not 0.0 < target_work_pct <= 100.0:
         raise ValueError(f"target_work_pct must be in (0, 100], got {target_work_pct}")
+    if target_u_pct is not None and not target_u_pct > 0.0:
+        raise ValueError(f"target_u_pct must be above 0, got {target_u_pct}")
     speed = trace["engine_speed_rpm"].cast(pl.Float64).to_numpy()
     torque = trace["engine_torque_nm"].cast(pl.Float64).fill_null(np.nan).to_numpy()
     power = positive_power_kw(trace)
@@ -191,16 +273,43 @@ def plan_test_points(
         t_pts.append(float(torque[best]))
         roles.append("high_power")
     powered = np.flatnonzero((mode == "powered") & (power > 0))
-    for f in range(min(fill_points, budget_points - extra) if powered.size else 0):
+    if max_torque_nm is None:
+        max_torque_nm = float(np.nanmax(torque[powered])) if powered.size else 1.0
+    est = (mode == "powered") | (mode == "idle")  # the seconds the estimate sums
+    q_n, q_p = speed[est], np.where(mode == "powered", power, 0.0)[est]
+
+    def expected_now(ns: list[float], ts: list[float]) -> float:
+        n_a = np.asarray(ns)
+        return expected_nox_model_u_pct(
+            n_a, _power_kw(n_a, np.asarray(ts)), q_n, q_p, max_torque_nm
+        )
+
+    f = 0
+    while powered.size and extra < budget_points:
+        if f >= fill_points and (
+            target_u_pct is None or expected_now(n_pts, t_pts) <= target_u_pct
+        ):  # NaN (too few points for a model u) is not within the target
+            break
         best = _fill_point(np.asarray(n_pts), np.asarray(t_pts), speed, power, powered, mode)
-        ops.append(f"f{f + 1}")
+        f += 1
+        extra += 1
+        ops.append(f"f{f}")
         n_pts.append(float(speed[best]))
         t_pts.append(float(torque[best]))
         roles.append("fill")
     held = [held_now(n_pts[: i + 1], t_pts[: i + 1]) for i in range(len(ops))]
-    return _with_durations(
+    expected = [expected_now(n_pts[: i + 1], t_pts[: i + 1]) for i in range(len(ops))]
+    plan = _with_durations(
         trace, grid_ops, ops, roles, np.asarray(n_pts), np.asarray(t_pts), held, in_cell
     )
+    p_all = _power_kw(np.asarray(n_pts), np.asarray(t_pts))
+    h = smoother_matrix(np.asarray(n_pts), p_all, q_n, q_p)
+    m_hat = np.exp(h @ np.log(prior_nox_rate(np.asarray(n_pts), p_all, max_torque_nm)))
+    nox_weight = (h.T @ m_hat) ** 2  # the delta method's weight of each point, squared
+    return plan.with_columns(
+        pl.Series("expected_nox_u_share_pct", 100.0 * nox_weight / nox_weight.sum()),
+        pl.Series("expected_nox_model_u_pct", expected, dtype=pl.Float64),
+    ).select(PLAN_COLUMNS)
 
 
 def _fill_point(
@@ -284,7 +393,7 @@ def _with_durations(
             "held_work_pct": held,
         },
         schema_overrides={"share_pct": pl.Float64, "held_work_pct": pl.Float64},
-    ).select(PLAN_COLUMNS)
+    )
 
 
 def with_sampling_frequency(plan: pl.DataFrame, resolution_deg: float) -> pl.DataFrame:

@@ -23,6 +23,7 @@ def test_plan_writes_a_template_the_synthetic_bench_reads(
     assert main(["plan", "--vehicle", str(default_vehicle_path()), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "hold" in printed and "% of the positive engine work" in printed
+    assert "expected NOx model u on the prior" in printed
     doc = tomllib.loads(out.read_text(encoding="utf-8"))
     assert {"engine", "encoder", "pressure_sensor", "fuels"} <= set(doc)  # the template kept
     points = doc["operating_points"]
@@ -40,6 +41,7 @@ def test_plan_writes_a_template_the_synthetic_bench_reads(
     [
         (["--budget-points", "-1"], "--budget-points"),
         (["--target-work-pct", "150"], "target_work_pct"),
+        (["--target-u-pct", "0"], "--target-u-pct"),
         (["--out", "/no/such/folder/plan.toml"], "no such folder"),
     ],
 )

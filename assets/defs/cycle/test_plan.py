@@ -21,11 +21,13 @@ class PlanConfig(dg.Config):
     """``budget_points``: at most this many points beyond the grid OPs (idle and fill points
     included); ``target_work_pct``: the share of the positive engine work the measured points
     must hold; ``fill_points``: then this many points where the estimate's model variance falls
-    most."""
+    most; ``target_u_pct``: then more fill points while the expected NOx model u on the prior is
+    above it (None: no more), within the budget."""
 
     budget_points: int = DEFAULT_BUDGET_POINTS
     fill_points: int = DEFAULT_FILL_POINTS
     target_work_pct: float = DEFAULT_TARGET_WORK_PCT
+    target_u_pct: float | None = None
 
 
 @dg.asset(
@@ -53,6 +55,8 @@ def test_plan(
         target_work_pct=config.target_work_pct,
         budget_points=config.budget_points,
         fill_points=config.fill_points,
+        target_u_pct=config.target_u_pct,
+        max_torque_nm=vehicle.engine.max_torque_nm,
     )
     plan = with_sampling_frequency(plan, vehicle.bench.crank_resolution_deg).with_columns(
         vehicle=pl.lit(vehicle.name, dtype=pl.String)
@@ -61,6 +65,7 @@ def test_plan(
         {
             "points": plan.height,
             "held_work_pct": float(plan["held_work_pct"][-1]),
+            "expected_nox_model_u_pct": float(plan["expected_nox_model_u_pct"][-1]),
             "table": markdown_table(plan.drop("vehicle")),
         }
     )

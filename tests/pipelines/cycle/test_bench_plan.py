@@ -1,6 +1,8 @@
 """The test plan (pipelines/cycle/bench_plan.py): the grid OPs kept, idle and high-power points
 added until the measured points hold 90 % of the positive work, then fill points where the
-estimate's model variance falls most; the held work by hand, the fill points by brute force."""
+estimate's model variance falls most, and more while the prior's expected NOx model u is above a
+target; the held work and the prior by hand, the fill points by brute force, the NOx shares by
+finite differences of the log-space estimate."""
 
 from __future__ import annotations
 
@@ -8,8 +10,13 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipelines.core.cycle_estimate import sum_error_form
-from pipelines.cycle.bench_plan import held_work_pct, plan_test_points
+from pipelines.core.cycle_estimate import loo_scaled_model_u, smoother_matrix, sum_error_form
+from pipelines.cycle.bench_plan import (
+    expected_nox_model_u_pct,
+    held_work_pct,
+    plan_test_points,
+    prior_nox_rate,
+)
 from pipelines.cycle.clustering import bench_grid_operating_points
 from pipelines.cycle.coverage import positive_power_kw, second_modes
 from pipelines.cycle.engine_trace import vehicle_engine_trace
@@ -104,3 +111,83 @@ def test_fill_points_lower_the_work_weighted_model_variance_most(demo) -> None: 
         assert with_f1 <= alt * 1.02, c  # the cells' rounding: within 2 %
     with pytest.raises(ValueError, match="fill_points"):
         plan_test_points(trace, ops, idle, fill_points=-1)
+
+
+def test_the_prior_by_hand() -> None:
+    """Full load (T = T_max): phi = 1, T_b = 2700 K, the rate n; no load: phi = 0.1 / 1.1 and
+    T_b = 2300 + 400 phi, so NOx per fuel (rate / phi) is exp(69090 (1/T_b - 1/2700)) = 54 times
+    lower (the module docstring's 50-fold)."""
+    t_max, n = 285.0, 2000.0
+    p_full = n * t_max * np.pi / 30e3
+    assert prior_nox_rate([n], [p_full], t_max)[0] == pytest.approx(n)
+    phi0 = 0.1 / 1.1
+    t_b = 2300.0 + 400.0 * phi0
+    none = prior_nox_rate([n], [0.0], t_max)[0]
+    assert none == pytest.approx(n * phi0 * np.exp(69090.0 * (1 / 2700.0 - 1 / t_b)))
+    assert (n / 1.0) / (none / phi0) == pytest.approx(54.0, rel=0.02)
+    # convex in load at fixed speed: the rate's second difference is positive
+    p = np.array([10.0, 20.0, 30.0])
+    r = prior_nox_rate(np.full(3, n), p, t_max)
+    assert r[0] - 2 * r[1] + r[2] > 0
+
+
+def test_a_target_u_adds_fill_points_until_the_prior_expects_it(demo) -> None:  # type: ignore[no-untyped-def]
+    """With ``target_u_pct`` the plan adds fill points beyond ``fill_points`` while the expected
+    NOx model u is above it: the same sequence as more fill points (its first rows are the
+    plan with fewer), stopping at the first row within the target; the column is the
+    estimate's own model u on the prior's rates (recomputed here from cycle_estimate) over the
+    prior's estimated sum; an unreachable target stops at the budget."""
+    trace, ops, idle = demo
+    kw = {"max_torque_nm": 285.0}
+    base = plan_test_points(trace, ops, idle, fill_points=1, **kw)
+    expected = base["expected_nox_model_u_pct"].to_numpy()
+    assert np.isnan(expected[: ops.height - 1]).all()  # too few points for a model u
+    target = float(expected[-1]) * 0.8
+    more = plan_test_points(trace, ops, idle, fill_points=1, target_u_pct=target, **kw)
+    got = more["expected_nox_model_u_pct"].to_numpy()
+    n_fill = int((more["role"] == "fill").sum())
+    assert n_fill > 1 and got[-1] <= target and np.all(got[base.height - 1 : -1] > target)
+    assert (
+        more.head(base.height)
+        .drop(
+            "effective_seconds", "expected_u_share_pct", "expected_nox_u_share_pct", "cycle_seconds"
+        )
+        .equals(
+            base.drop(
+                "effective_seconds",
+                "expected_u_share_pct",
+                "expected_nox_u_share_pct",
+                "cycle_seconds",
+            )
+        )
+    )
+    speed = trace["engine_speed_rpm"].cast(pl.Float64).to_numpy()
+    mode = second_modes(trace).to_numpy()
+    power = positive_power_kw(trace)
+    est = (mode == "powered") | (mode == "idle")
+    q_n, q_p = speed[est], np.where(mode == "powered", power, 0.0)[est]
+    n_pts, p_pts = more["engine_speed_rpm"].to_numpy(), more["power_kw"].to_numpy()
+    r = prior_nox_rate(n_pts, p_pts, 285.0)
+    u = loo_scaled_model_u(n_pts, p_pts, r, q_n, q_p, log_space=True)
+    e = np.exp(smoother_matrix(n_pts, p_pts, q_n, q_p) @ np.log(r)).sum()
+    assert got[-1] == pytest.approx(100 * u / e, rel=1e-9)
+    assert expected_nox_model_u_pct(n_pts, p_pts, q_n, q_p, 285.0) == pytest.approx(got[-1])
+    capped = plan_test_points(trace, ops, idle, budget_points=9, target_u_pct=0.01, **kw)
+    assert capped.height == ops.height + 9
+    with pytest.raises(ValueError, match="target_u_pct"):
+        plan_test_points(trace, ops, idle, target_u_pct=0.0)
+    # the NOx shares: the delta method's (r_j dE/dr_j)^2 by finite differences of the
+    # log-space sum E = sum_k exp(H ln r)_k, each rate's u proportional to the rate
+    h = smoother_matrix(n_pts, p_pts, q_n, q_p)
+
+    def total(rates: np.ndarray) -> float:
+        return float(np.exp(h @ np.log(rates)).sum())
+
+    grad = np.array(
+        [
+            (total(r * (1 + 1e-6 * (np.arange(r.size) == j))) - total(r)) / 1e-6
+            for j in range(r.size)
+        ]
+    )
+    share = 100 * grad**2 / np.sum(grad**2)
+    assert more["expected_nox_u_share_pct"].to_numpy() == pytest.approx(share, abs=1e-3)
