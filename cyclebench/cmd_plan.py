@@ -73,7 +73,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     held = float(plan["held_work_pct"][-1])
     print(f"the measured points hold {held:.1f} % of the positive engine work")
     expected = float(plan["expected_nox_model_u_pct"][-1])
-    print(f"expected NOx model u on the prior: {expected:.1f} % (an expectation, not a bound)")
+    if expected == expected:  # not NaN: enough points for a model u
+        print(f"expected NOx model u on the prior: {expected:.1f} % (an expectation, not a bound)")
+    else:
+        print("expected NOx model u on the prior: none (too few points for a model u)")
     if out is not None:
         from assets.storage.files import atomic_path
 
