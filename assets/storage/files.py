@@ -26,6 +26,7 @@ import hashlib
 import io
 import os
 import re
+import struct
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -186,15 +187,58 @@ class _HashSink:
 
 
 def table_digest(table: pa.Table) -> str:
-    """The SHA-256 of ``table`` as Arrow's IPC stream format lays it out (schema with its
-    metadata but :data:`DIGEST_KEY`, then every buffer), and of how it is encoded (pyarrow's
-    version, :func:`parquet_options`): equal digests, equal tables written the same way, so the
-    same file. Tables equal in value but laid out in other chunks differ (a rewrite, never a
-    stale file)."""
+    """The SHA-256 of ``table`` and of how it is encoded (pyarrow's version,
+    :func:`parquet_options`): equal digests, equal tables written the same way, so the same file.
+    A table of flat columns (numbers, strings, booleans, dictionaries of those: every
+    per-measurement artefact) is hashed as its serialised schema (with its metadata but
+    :data:`DIGEST_KEY`) and, per chunk, its length, offset, null count and buffers, each buffer
+    read once: one the chunks share (the index buffer of the constant columns of
+    :func:`assets.per_measurement.constant_column`) is named by its first place after that. Any
+    other table is hashed as Arrow's IPC stream format lays it out. Tables equal in value but laid
+    out in other chunks or buffers differ (a rewrite, never a stale file)."""
+    table = _without_digest(table)
     digest = hashlib.sha256(f"pyarrow {pa.__version__} {parquet_options(table.schema)!r}".encode())
-    with pa.ipc.new_stream(_HashSink(digest), _without_digest(table).schema) as writer:
-        writer.write_table(_without_digest(table))
+    if not all(_flat(f.type) for f in table.schema):
+        with pa.ipc.new_stream(_HashSink(digest), table.schema) as writer:
+            writer.write_table(table)
+        return digest.hexdigest()
+    schema = table.schema.serialize()
+    digest.update(b"buffers;" + struct.pack("<q", schema.size))
+    digest.update(schema)
+    seen: dict[tuple[int, int], int] = {}
+    for column in table.columns:
+        digest.update(struct.pack("<q", column.num_chunks))
+        for chunk in column.chunks:
+            _hash_array(digest, chunk, seen)
     return digest.hexdigest()
+
+
+def _flat(kind: pa.DataType) -> bool:
+    """A type whose arrays are their own buffers (no child arrays): what :func:`_hash_array`
+    hashes; a dictionary of such values too."""
+    if pa.types.is_dictionary(kind):
+        return _flat(kind.value_type)
+    return not pa.types.is_nested(kind) and not isinstance(kind, pa.ExtensionType)
+
+
+def _hash_array(digest: Any, array: pa.Array, seen: dict[tuple[int, int], int]) -> None:
+    """Feed one flat array to ``digest``: its length, offset and null count, then each buffer
+    (absent, a reference to one fed already, or its size and bytes), then its dictionary."""
+    buffers = array.buffers()
+    digest.update(struct.pack("<qqqq", len(array), array.offset, array.null_count, len(buffers)))
+    for buf in buffers:
+        if buf is None:
+            digest.update(b"N")
+            continue
+        place = seen.get((buf.address, buf.size))
+        if place is not None:
+            digest.update(b"R" + struct.pack("<q", place))
+            continue
+        seen[(buf.address, buf.size)] = len(seen)
+        digest.update(b"B" + struct.pack("<q", buf.size))
+        digest.update(buf)
+    if isinstance(array, pa.DictionaryArray):
+        _hash_array(digest, array.dictionary, seen)
 
 
 def _without_digest(table: pa.Table) -> pa.Table:
