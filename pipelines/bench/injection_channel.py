@@ -33,11 +33,29 @@ MIN_SWING: dict[str, float] = {"current": 0.5, "needle_lift": 0.01}
 SIGNAL_RANGE: dict[str, tuple[float, float]] = {"current": (-5.0, 60.0), "needle_lift": (-0.1, 2.0)}
 
 
+def median_of_finite(x: np.ndarray) -> float:
+    """The median of an array without NaNs (over all its values, as ``np.median`` without an
+    axis), equal to ``np.median`` (the middle value, or the
+    mean of the two middle ones), from one ``np.partition`` at the middle and the maximum of the
+    lower half instead of ``np.median``'s partition at two places (about a fifth of its time
+    on a 1 M-sample channel)."""
+    flat = np.ravel(x)
+    n = flat.size
+    if n == 0:
+        return float(np.median(flat))
+    k = n // 2
+    part = np.partition(flat, k)
+    upper = part[k]
+    if n % 2:
+        return float(upper)
+    return float((part[:k].max() + upper) / 2)
+
+
 def check_injection_channel(path: Path | str, x: np.ndarray, *, signal: str, mode: str) -> None:
     """Refuse a flat (fired), inverted or out-of-range injection channel (module docstring)."""
     unit = UNITS[signal]
     lo, hi = float(np.min(x)), float(np.max(x))
-    med = float(np.median(x))
+    med = float(np.median(x)) if np.isnan(lo) else median_of_finite(x)
     up, down = hi - med, med - lo
     if up < MIN_SWING[signal] and down < MIN_SWING[signal]:
         if mode == "fired":

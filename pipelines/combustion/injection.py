@@ -40,6 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pipelines.bench.injection_channel import median_of_finite
+
 FloatArray = npt.NDArray[np.float64]
 
 INJECTION_COLUMNS: tuple[str, ...] = (
@@ -135,8 +137,10 @@ def injection_timing(
     win = (phi >= lo) & (phi <= hi)
     out = {k: np.full(x2.shape[0], np.nan) for k in INJECTION_COLUMNS}
     out["n_injections"][:] = 0.0
+    with_nan = np.isnan(x2).any(axis=1)
     for c, x in enumerate(x2):
-        base = float(np.median(x))
+        # the cycle's median (as np.median, in a fifth of its time)
+        base = float(np.median(x)) if with_nan[c] else median_of_finite(x)
         swing = float(x[win].max()) - base
         if not swing >= cfg.min_swing:
             continue

@@ -165,3 +165,21 @@ def test_crank_angle_form_and_its_grid_check(tmp_path: Path) -> None:
         read_pressure_capture(m, c)
     assert err.value.rule == "channel-length-mismatch"
     assert Path(err.value.path).name == "injection_ca.csv"
+
+
+def test_median_of_finite_equals_numpy_median():
+    """The one-partition median is np.median to the bit: odd and even lengths, float64 and
+    float32, ties (a quantised channel), a constant run and infinities."""
+    from pipelines.bench.injection_channel import median_of_finite
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 4, 1001, 1002, 200_001):
+        for dtype in (np.float64, np.float32):
+            x = np.round(rng.standard_normal(n) * 3.0, 2).astype(dtype)  # many ties
+            assert median_of_finite(x) == float(np.median(x)), (n, dtype)
+    flat = np.full(10, 0.25)
+    assert median_of_finite(flat) == 0.25
+    with_inf = np.array([np.inf, 1.0, -np.inf, 2.0, 3.0, 4.0])
+    assert median_of_finite(with_inf) == float(np.median(with_inf)) == 2.5
+    cycles = np.round(rng.standard_normal((40, 721)), 1)  # the crank-angle form: cycles x points
+    assert median_of_finite(cycles) == float(np.median(cycles))
