@@ -444,7 +444,7 @@ def _attach_injection(
     of the last (the main), averaged over the complete cycles, from the true crank motion
     (fired only)."""
     rng = _sub_rng(c.seed, name + "/injection")
-    theta = cap.motion.angle_deg(cap.time_s)
+    theta = cap.crank_angle_deg()
     cap.injection_a = injection_signal(
         cap.motion,
         cap.time_s,

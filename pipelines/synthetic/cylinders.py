@@ -56,7 +56,7 @@ def add_cylinders(
     phi = full_cycle_grid_deg(CRANK_STEP_DEG)
     p_mean = mean_cycle_pressure_pa(capture)
     p_floor = float(p_mean.min())
-    theta = capture.motion.angle_deg(capture.time_s)  # indicated cylinder's TDC at 720 c
+    theta = capture.crank_angle_deg()  # indicated cylinder's TDC at 720 c
     for k, factor in imep_factor.items():
         local = (theta - float(tdc_offset_deg[k]) + 360.0) % 720.0 - 360.0
         p_pa = np.interp(local, phi, p_mean, period=720.0)

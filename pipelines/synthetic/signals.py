@@ -168,6 +168,16 @@ class Capture:
     cylinder_pressure: dict[int, FloatArray] = field(default_factory=dict)
     """Every cylinder (optional): cylinder -> channel ``pressure_<k>`` in the sensor unit
     (:func:`pipelines.synthetic.cylinders.add_cylinders`); empty by default."""
+    theta_deg: FloatArray | None = None
+    """The true crank angle at every sample, ``motion.angle_deg(time_s)`` (kept from the sample
+    clock, so that the injection channel and the cylinders do not compute it again); None: not
+    kept (:meth:`crank_angle_deg` computes it)."""
+
+    def crank_angle_deg(self) -> FloatArray:
+        """The true crank angle at every sample [deg] (:attr:`theta_deg`, else computed)."""
+        if self.theta_deg is not None:
+            return self.theta_deg
+        return self.motion.angle_deg(self.time_s)
 
 
 @numba.njit(cache=True)
@@ -495,6 +505,7 @@ def synthesize_capture(
         complete_rows=complete,
         motion=motion,
         truth=truth,
+        theta_deg=clock.theta_deg,
     )
 
 

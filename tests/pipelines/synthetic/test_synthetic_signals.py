@@ -60,3 +60,5 @@ def test_cov_of_imep_is_one_to_three_percent() -> None:
         )
         cov = 100 * imep.std(ddof=1) / imep.mean()
         assert 1.0 < cov < 3.0, (sr, cov)
+        # the crank angle kept from the sample clock is the motion's at the sample times
+        assert np.array_equal(cap.crank_angle_deg(), cap.motion.angle_deg(cap.time_s))
