@@ -116,11 +116,14 @@ def constant_column(value: object, n_rows: int) -> pa.Array:
 
 
 def with_identity(
-    frame: pl.DataFrame, measurement: Measurement, constants: dict[str, object] | None = None
+    frame: pl.DataFrame | pa.Table,
+    measurement: Measurement,
+    constants: dict[str, object] | None = None,
 ) -> pa.Table:
-    """``frame`` led by the measurement's identity columns (and any per-measurement constants)."""
+    """``frame`` (a polars frame or an Arrow table) led by the measurement's identity columns
+    (and any per-measurement constants)."""
     columns = {**identity(measurement), **(constants or {})}
-    table = frame.to_arrow()
+    table = frame if isinstance(frame, pa.Table) else frame.to_arrow()
     lead = [constant_column(v, table.num_rows) for v in columns.values()]
     return pa.Table.from_arrays([*lead, *table.columns], names=[*columns, *table.column_names])
 

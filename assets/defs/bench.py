@@ -17,6 +17,7 @@ from pathlib import Path
 import dagster as dg
 import numpy as np
 import polars as pl
+import pyarrow as pa
 
 from assets.per_measurement import (
     CheckRun,
@@ -48,6 +49,7 @@ from pipelines.bench.contract import (
     operating_points_of_vehicle,
 )
 from pipelines.bench.crank_angle import (
+    PressureCycles,
     pressure_cycles_from_ca_capture,
     pressure_cycles_from_capture,
 )
@@ -628,12 +630,32 @@ def campaign_tdc_memo(settings: CyclebenchSettings) -> Callable[[Campaign, str],
     return lookup
 
 
-def _repeated_labels(labels: Sequence[str], times: int) -> pl.Series:
-    """Each of ``labels`` repeated ``times`` times, as a categorical column: the distinct labels
-    gathered by integer codes (no Python string per row)."""
+def _repeated_labels(labels: Sequence[str], times: int) -> pa.DictionaryArray:
+    """Each of ``labels`` repeated ``times`` times, as a dictionary column (large-string values,
+    uint32 indices: what a polars categorical column is in Arrow): the distinct labels gathered
+    by integer codes (no Python string per row)."""
     distinct, codes = np.unique(np.asarray(labels, dtype=object), return_inverse=True)
-    categories = pl.Series(distinct.tolist(), dtype=pl.Utf8).cast(pl.Categorical)
-    return categories.gather(np.repeat(codes.astype(np.uint32), times))
+    return pa.DictionaryArray.from_arrays(
+        pa.array(np.repeat(codes.astype(np.uint32), times)),
+        pa.array(distinct.tolist(), type=pa.large_string()),
+    )
+
+
+def _trace_table(cycles: PressureCycles) -> pa.Table:
+    """Every complete cycle of ``cycles`` on its grid, one row per cycle and angle: the
+    ``pressure_cycle_traces`` columns after the identity, built as Arrow arrays straight from
+    the numpy ones (the same column types a polars frame gave: int32, bool, dictionary, float32)."""
+    m = cycles.crank_deg.size
+    n = cycles.cycles_bar.shape[0]
+    columns = {
+        "cycle": pa.array(np.repeat(np.arange(1, n + 1, dtype=np.int32), m)),
+        "valid": pa.array(np.repeat(np.asarray(cycles.valid, dtype=bool), m)),
+        "flag_reason": _repeated_labels(cycles.flag_reasons, m),
+        "crank_deg": pa.array(np.tile(cycles.crank_deg.astype(np.float32), n)),
+        "pressure_bar": pa.array(cycles.cycles_bar.reshape(-1).astype(np.float32)),
+        **{k: pa.array(v) for k, v in _injection_column(cycles.injection_cycles).items()},
+    }
+    return pa.Table.from_arrays(list(columns.values()), names=list(columns))
 
 
 # ------------------------------------------------------------------------------ pressure_cycles
@@ -693,16 +715,7 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
             }
         )
         n = cycles.cycles_bar.shape[0]
-        traces = pl.DataFrame(
-            {
-                "cycle": np.repeat(np.arange(1, n + 1, dtype=np.int32), m),
-                "valid": np.repeat(cycles.valid, m),
-                "flag_reason": _repeated_labels(cycles.flag_reasons, m),
-                "crank_deg": np.tile(cycles.crank_deg.astype(np.float32), n),
-                "pressure_bar": cycles.cycles_bar.reshape(-1).astype(np.float32),
-                **_injection_column(cycles.injection_cycles),
-            }
-        )
+        traces = _trace_table(cycles)
         tdc_columns = {
             "tdc_source": pl.lit(tdc.source, dtype=pl.Utf8),
             "tdc_source_note": pl.lit(tdc.note, dtype=pl.Utf8),
