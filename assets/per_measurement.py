@@ -128,6 +128,21 @@ def with_identity(
     return pa.Table.from_arrays([*lead, *table.columns], names=[*columns, *table.column_names])
 
 
+def nulls_declared(table: pa.Table) -> pa.Table:
+    """``table`` with every column that holds no null declared non-nullable, so that Parquet
+    writes no definition level per row for it (a quarter of the write time of a 1 M-row raw
+    capture); readers see the same columns, types and values (the fuel of a motored recording,
+    all null, stays nullable)."""
+    fields = [
+        f.with_nullable(False) if f.nullable and column.null_count == 0 else f
+        for f, column in zip(table.schema, table.columns, strict=True)
+    ]
+    schema = pa.schema(fields, metadata=table.schema.metadata)
+    return (
+        table if schema.equals(table.schema) else pa.Table.from_arrays(table.columns, schema=schema)
+    )
+
+
 def internal_error(
     settings: CyclebenchSettings, key: str, stage: str, exc: Exception
 ) -> BenchDataError:

@@ -26,6 +26,7 @@ from assets.per_measurement import (
     check,
     identity,
     measurement_of,
+    nulls_declared,
     per_measurement_asset,
     with_identity,
 )
@@ -433,7 +434,9 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
             settings.warehouse,
             "raw_captures",
             key,
-            with_identity(capture_frame(capture), measurement, capture_constants(capture)),
+            nulls_declared(
+                with_identity(capture_frame(capture), measurement, capture_constants(capture))
+            ),
         )
         return {"rows": rows}
 
@@ -728,7 +731,10 @@ def pressure_cycles(step: Step, config: CaptureConfig) -> Work:
             with_identity(mean.with_columns(**tdc_columns), measurement),
         )
         write_partition(
-            settings.warehouse, "pressure_cycle_traces", key, with_identity(traces, measurement)
+            settings.warehouse,
+            "pressure_cycle_traces",
+            key,
+            nulls_declared(with_identity(traces, measurement)),
         )
         d = cycles.diagnostics
         stats["peg_error_bar"].append(

@@ -134,3 +134,36 @@ def test_cylinder_metrics_takes_the_capture_raw_captures_read(landing: Path) -> 
     kept = small.read(measurement, campaign, max_bytes=1 << 30, keep=True)
     assert small.read(measurement, campaign, max_bytes=1 << 30, keep=False) is not kept
     assert CAPTURES.max_bytes > 0
+
+
+def test_nulls_declared_marks_only_columns_without_nulls(tmp_path):
+    """A column without nulls is declared non-nullable (no definition levels in Parquet), one
+    with a null stays nullable; the Parquet file reads back to the same values and types."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from assets.per_measurement import constant_column, nulls_declared
+
+    table = pa.table(
+        {
+            "fuel": constant_column(None, 3),
+            "op": constant_column("p1", 3),
+            "x": pa.array([1.0, None, 3.0]),
+            "y": pa.array([1.5, 2.5, 3.5], pa.float32()),
+        }
+    )
+    declared = nulls_declared(table)
+    assert {f.name: f.nullable for f in declared.schema} == {
+        "fuel": True,
+        "op": False,
+        "x": True,
+        "y": False,
+    }
+    assert nulls_declared(declared) is declared  # nothing left to declare
+    pq.write_table(table, tmp_path / "a.parquet")
+    pq.write_table(declared, tmp_path / "b.parquet")
+    a, b = pq.read_table(tmp_path / "a.parquet"), pq.read_table(tmp_path / "b.parquet")
+    assert a.column_names == b.column_names
+    for name in a.column_names:
+        assert a.column(name).type == b.column(name).type
+        assert a.column(name).to_pylist() == b.column(name).to_pylist()
