@@ -169,48 +169,51 @@ def run_pipeline(
 
     for line in fail_dead_runs(instance):  # an earlier cyclebench killed: its runs end here
         progress(line)
-    progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
-    if not _execute(defs, "drive_cycle_job", instance, result, progress):
-        return result
-    # no view rebuild here: nothing below reads a view before the one at the end (the campaign
-    # report rebuilds them for itself)
+    # each new artefact's view is made once, at the end (not one rebuild of every view per
+    # artefact a first run writes): assets.storage.views.views_deferred
+    with warehouse_views.views_deferred():
+        progress(f"drive cycle -> engine trace -> operating points into {warehouse}")
+        if not _execute(defs, "drive_cycle_job", instance, result, progress):
+            return result
+        # no view rebuild here: nothing below reads a view before the one at the end (the campaign
+        # report rebuilds them for itself)
 
-    if synthesize:
-        synthesize_demo_campaign(warehouse, landing, seed=seed, progress=progress, gas=gas)
-    if bench and landing.is_dir():
-        purged: list[str] = []
-        keys = register_measurements(
-            instance,
-            landing,
-            progress=progress,
-            warehouse=str(warehouse),
-            prune_campaigns=prune,
-            force_prune=force_prune,
-            purged=purged,
-        )
-        result.measurements = keys
-        if not keys and purged:
-            _execute(defs, "cross_fuel_job", instance, result, progress)
-        if keys:
-            progress(f"bench: {len(keys)} measurements from {landing}")
-            _execute(
-                defs,
-                "bench_job",
+        if synthesize:
+            synthesize_demo_campaign(warehouse, landing, seed=seed, progress=progress, gas=gas)
+        if bench and landing.is_dir():
+            purged: list[str] = []
+            keys = register_measurements(
                 instance,
-                result,
-                progress,
-                tags={
-                    "dagster/asset_partition_range_start": keys[0],
-                    "dagster/asset_partition_range_end": keys[-1],
-                },
+                landing,
+                progress=progress,
+                warehouse=str(warehouse),
+                prune_campaigns=prune,
+                force_prune=force_prune,
+                purged=purged,
             )
-            _execute(defs, "cross_fuel_job", instance, result, progress)
-    report = warehouse_views.rebuild_views(warehouse)
-    progress(
-        f"warehouse views: {len(report['artefacts'])} artefacts, "
-        f"{len(report['questions'])} questions"
-    )
-    return result
+            result.measurements = keys
+            if not keys and purged:
+                _execute(defs, "cross_fuel_job", instance, result, progress)
+            if keys:
+                progress(f"bench: {len(keys)} measurements from {landing}")
+                _execute(
+                    defs,
+                    "bench_job",
+                    instance,
+                    result,
+                    progress,
+                    tags={
+                        "dagster/asset_partition_range_start": keys[0],
+                        "dagster/asset_partition_range_end": keys[-1],
+                    },
+                )
+                _execute(defs, "cross_fuel_job", instance, result, progress)
+        report = warehouse_views.rebuild_views(warehouse)
+        progress(
+            f"warehouse views: {len(report['artefacts'])} artefacts, "
+            f"{len(report['questions'])} questions"
+        )
+        return result
 
 
 def purge_campaigns(

@@ -25,8 +25,10 @@ the compacted artefacts' views over their compact files there too.
 from __future__ import annotations
 
 import re
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
@@ -360,11 +362,45 @@ def connect_read_only(
         return restrict(con, root, limits)
 
 
+_DEFERRED = threading.Lock()
+_deferring = 0
+_pending: dict[Path, set[str]] = {}
+"""Within :func:`views_deferred`: the artefacts :func:`ensure_view` was asked for, per warehouse."""
+
+
+@contextmanager
+def views_deferred() -> Iterator[None]:
+    """Within the block, :func:`ensure_view` notes the artefact instead of rebuilding the view
+    file (``cyclebench run`` / ``demo``: the first run wrote a dozen new artefacts, and each
+    rebuilt every view; the run rebuilds them once at its end, and ``campaign_report`` for
+    itself). When the block ends, also on an error or an early return, a warehouse with a noted
+    artefact still without a view has its view file rebuilt once."""
+    global _deferring
+    with _DEFERRED:
+        _deferring += 1
+    try:
+        yield
+    finally:
+        with _DEFERRED:
+            _deferring -= 1
+            noted = dict(_pending) if _deferring == 0 else {}
+            if _deferring == 0:
+                _pending.clear()
+        for root, artefacts in noted.items():
+            if not artefacts <= existing_views(root / DB_FILE):
+                rebuild_views(root)
+
+
 def ensure_view(base_path: object, artefact: str) -> None:
-    """Rebuild the view file only if ``artefact`` has no view yet."""
+    """Rebuild the view file only if ``artefact`` has no view yet (within
+    :func:`views_deferred`: once, at its end)."""
     root = local_path(base_path)
     if root is None:
         return
+    with _DEFERRED:
+        if _deferring:
+            _pending.setdefault(root, set()).add(artefact)
+            return
     if artefact not in existing_views(root / DB_FILE):
         rebuild_views(base_path)
 

@@ -132,6 +132,33 @@ def test_views_include_question_files_and_skip_unready(tmp_path: Path) -> None:
         assert tables == (0,), "the DuckDB file holds views only"
 
 
+def test_views_deferred_makes_the_new_views_once_at_the_end(tmp_path: Path, monkeypatch) -> None:
+    """Within views_deferred the IO manager's ensure_view rebuilds nothing; at the block's end
+    the view file is rebuilt once and holds every artefact written in it, also when the block
+    is left by an exception."""
+    calls: list[object] = []
+    rebuild = warehouse_views.rebuild_views
+    monkeypatch.setattr(
+        warehouse_views, "rebuild_views", lambda root, *a, **k: calls.append(root) or rebuild(root)
+    )
+    inst = dg.DagsterInstance.ephemeral()
+    with warehouse_views.views_deferred():
+        assert _run(tmp_path, ["plain", "doubled"], inst).success
+        assert calls == [] and not (tmp_path / "warehouse.duckdb").exists()
+    assert len(calls) == 1
+    with duckdb.connect(str(tmp_path / "warehouse.duckdb"), read_only=True) as con:
+        assert con.execute("SELECT sum(x) FROM doubled").fetchall() == [(12.0,)]
+    other = tmp_path / "other"
+    with pytest.raises(RuntimeError), warehouse_views.views_deferred():
+        assert _run(other, ["plain"], inst).success
+        raise RuntimeError("a failure after the write")
+    assert len(calls) == 2
+    assert "plain" in warehouse_views.existing_views(other / "warehouse.duckdb")
+    # outside the block, ensure_view rebuilds at once, as before
+    assert _run(tmp_path / "third", ["plain"], inst).success
+    assert len(calls) == 3
+
+
 def test_read_only_connection_cannot_write_or_read_elsewhere(tmp_path: Path) -> None:
     inst = dg.DagsterInstance.ephemeral()
     assert _run(tmp_path, ["plain"], inst).success
