@@ -137,7 +137,7 @@ def injection_timing(
     win = (phi >= lo) & (phi <= hi)
     out = {k: np.full(x2.shape[0], np.nan) for k in INJECTION_COLUMNS}
     out["n_injections"][:] = 0.0
-    with_nan = np.isnan(x2).any(axis=1)
+    with_nan = np.asarray(np.isnan(x2).any(axis=1), dtype=bool)
     for c, x in enumerate(x2):
         # the cycle's median (as np.median, in a fifth of its time)
         base = float(np.median(x)) if with_nan[c] else median_of_finite(x)

@@ -212,7 +212,7 @@ def _barycentric_weights(points: FloatArray, queries: FloatArray) -> FloatArray 
 def _thin_plate(a: FloatArray, b: FloatArray) -> FloatArray:
     """K(|a_i - b_j|) = h^2 ln h (0 at h = 0), the thin-plate generalised covariance."""
     h2 = cdist(a, b, "sqeuclidean")  # h^2 ln h = h^2 ln(h^2) / 2
-    return 0.5 * h2 * np.log(np.where(h2 > 0.0, h2, 1.0))
+    return np.asarray(0.5 * h2 * np.log(np.where(h2 > 0.0, h2, 1.0)), dtype=np.float64)
 
 
 def _kriging_weights(
