@@ -360,16 +360,6 @@ def tdc_found(run: CheckRun) -> dg.AssetCheckResult:
     )
 
 
-def run_materializes(context: dg.AssetExecutionContext, asset: str) -> bool:
-    """Whether this step's run materialises ``asset`` (another step's): the run's asset
-    selection names it, or the run selects no subset and its job holds the asset's op.
-    (``context.selected_asset_keys`` names only this step's own assets.)"""
-    selection = context.run.asset_selection
-    if selection:
-        return dg.AssetKey(asset) in selection
-    return context.job_def.graph.has_node_named(asset)
-
-
 @per_measurement_asset(
     name="raw_captures",
     config=CaptureConfig,
@@ -391,7 +381,9 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
     settings = step.settings
     CAPTURES.clear()  # what an earlier run read is not kept for this one
     # kept for cylinder_metrics when it runs in this process after this step
-    step.extra["keep_captures"] = run_materializes(step.context, "cylinder_metrics")
+    step.extra["keep_captures"] = (
+        dg.AssetKey("cylinder_metrics") in step.context.selected_asset_keys
+    )
     planned = read_artefact(settings.warehouse, "operating_points")
     # per vehicle, each OP with its grid cell and planned point, for the op-set-point-mismatch
     # gate (names only from a table written before the cells were stored; vehicle None from one

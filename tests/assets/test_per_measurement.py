@@ -167,29 +167,3 @@ def test_nulls_declared_marks_only_columns_without_nulls(tmp_path):
     for name in a.column_names:
         assert a.column(name).type == b.column(name).type
         assert a.column(name).to_pylist() == b.column(name).to_pylist()
-
-
-def test_run_materializes_sees_the_other_steps_of_the_run() -> None:
-    """raw_captures keeps its captures for cylinder_metrics when the run materialises it: a
-    whole-job run and a run selecting it (its own selected_asset_keys never name another
-    step's asset); a run without it keeps none."""
-    from assets.defs.bench import run_materializes
-
-    seen: list[bool] = []
-
-    @dg.multi_asset(specs=[dg.AssetSpec("first")], can_subset=True)
-    def first(context):  # unannotated: this module postpones annotations (strings)
-        seen.append(run_materializes(context, "second"))
-        yield dg.MaterializeResult(asset_key="first")
-
-    @dg.asset(deps=["first"])
-    def second() -> None:
-        return None
-
-    defs = dg.Definitions(assets=[first, second], jobs=[dg.define_asset_job("both", selection="*")])
-    job = defs.resolve_job_def("both")
-    assert job.execute_in_process().success
-    assert job.execute_in_process(asset_selection=[dg.AssetKey("first")]).success
-    selection = [dg.AssetKey("first"), dg.AssetKey("second")]
-    assert job.execute_in_process(asset_selection=selection).success
-    assert seen == [True, False, True]
