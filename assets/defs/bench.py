@@ -159,9 +159,7 @@ class CaptureCache:
             self._bytes = 0
 
 
-CAPTURES = CaptureCache(HAND_OVER.max_bytes // 2)
-"""Half the hand-over budget (2 GiB at most): the demo's 75 captures (25 MB each) all fit, so
-``cylinder_metrics`` reads none of them again (a quarter, before, re-read 33 of them)."""
+CAPTURES = CaptureCache(HAND_OVER.max_bytes // 4)
 
 
 def add_planned_points(
