@@ -116,13 +116,31 @@ def constant_column(value: object, n_rows: int) -> pa.Array:
 
 
 def with_identity(
-    frame: pl.DataFrame, measurement: Measurement, constants: dict[str, object] | None = None
+    frame: pl.DataFrame | pa.Table,
+    measurement: Measurement,
+    constants: dict[str, object] | None = None,
 ) -> pa.Table:
-    """``frame`` led by the measurement's identity columns (and any per-measurement constants)."""
+    """``frame`` (a polars frame or an Arrow table) led by the measurement's identity columns
+    (and any per-measurement constants)."""
     columns = {**identity(measurement), **(constants or {})}
-    table = frame.to_arrow()
+    table = frame if isinstance(frame, pa.Table) else frame.to_arrow()
     lead = [constant_column(v, table.num_rows) for v in columns.values()]
     return pa.Table.from_arrays([*lead, *table.columns], names=[*columns, *table.column_names])
+
+
+def nulls_declared(table: pa.Table) -> pa.Table:
+    """``table`` with every column that holds no null declared non-nullable, so that Parquet
+    writes no definition level per row for it (a quarter of the write time of a 1 M-row raw
+    capture); readers see the same columns, types and values (the fuel of a motored recording,
+    all null, stays nullable)."""
+    fields = [
+        f.with_nullable(False) if f.nullable and column.null_count == 0 else f
+        for f, column in zip(table.schema, table.columns, strict=True)
+    ]
+    schema = pa.schema(fields, metadata=table.schema.metadata)
+    return (
+        table if schema.equals(table.schema) else pa.Table.from_arrays(table.columns, schema=schema)
+    )
 
 
 def internal_error(
