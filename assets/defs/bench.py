@@ -38,7 +38,6 @@ from assets.storage.files import (
     read_partition,
     write_partition,
 )
-from assets.storage.handover import HAND_OVER
 from assets.storage.landing import clear_rejection, load_campaign, read_rejection
 from assets.storage.processed import take_measurement
 from assets.storage.vehicles import campaign_vehicle_names
@@ -99,71 +98,6 @@ class CaptureConfig(dg.Config):
 
 
 # ------------------------------------------------------------------------------ raw_captures
-
-
-class CaptureCache:
-    """The captures ``raw_captures`` read in this run, for ``cylinder_metrics``, which needs every
-    cylinder's channel (``raw_captures`` stores the indicated one, as float32) and would read the
-    pressure file again. An entry is served while the pressure file and its folder are the ones
-    read (inode, size, mtime); its arrays are read-only. Bounded by bytes: once full, later
-    captures are not kept (a run reads them in the same order twice, so keeping the first ones
-    serves those; evicting the oldest would serve none). ``raw_captures`` empties it when it
-    starts a run, and ``cylinder_metrics`` takes each capture out as it uses it."""
-
-    def __init__(self, max_bytes: int) -> None:
-        self.max_bytes = max_bytes
-        self._bytes = 0
-        self._entries: dict[tuple, TimeDomainCapture | CrankAngleCapture] = {}
-        self._lock = threading.Lock()
-
-    @staticmethod
-    def _key(measurement: Measurement, max_bytes: int) -> tuple | None:
-        try:
-            f, d = measurement.pressure_file.stat(), measurement.path.stat()
-        except OSError:
-            return None
-        stamp = (f.st_ino, f.st_size, f.st_mtime_ns, d.st_ino, d.st_mtime_ns)
-        return (str(measurement.pressure_file), stamp, max_bytes)
-
-    @staticmethod
-    def _arrays(capture: TimeDomainCapture | CrankAngleCapture) -> list[np.ndarray]:
-        arrays = [v for v in vars(capture).values() if isinstance(v, np.ndarray)]
-        extra = getattr(capture, "cylinder_pressure_bar", {}) or {}
-        return arrays + [v for v in extra.values() if isinstance(v, np.ndarray)]
-
-    def read(
-        self, measurement: Measurement, campaign: Campaign, *, max_bytes: int, keep: bool
-    ) -> TimeDomainCapture | CrankAngleCapture:
-        """``read_pressure_capture``, from this cache when the file is unchanged; a capture
-        read is kept (``keep``) while the budget allows, one served without ``keep`` leaves the
-        cache (its last reader, ``cylinder_metrics``, has it)."""
-        key = self._key(measurement, max_bytes)
-        with self._lock:
-            held = self._entries.get(key) if key is not None else None
-            if held is not None and not keep:
-                del self._entries[key]
-                self._bytes -= sum(a.nbytes for a in self._arrays(held))
-        if held is not None:
-            return held
-        capture = read_pressure_capture(measurement, campaign, max_bytes=max_bytes)
-        if keep and key is not None:
-            arrays = self._arrays(capture)
-            size = sum(a.nbytes for a in arrays)
-            with self._lock:
-                if self._bytes + size <= self.max_bytes:
-                    for a in arrays:
-                        a.setflags(write=False)
-                    self._entries[key] = capture
-                    self._bytes += size
-        return capture
-
-    def clear(self) -> None:
-        with self._lock:
-            self._entries.clear()
-            self._bytes = 0
-
-
-CAPTURES = CaptureCache(HAND_OVER.max_bytes // 4)
 
 
 def add_planned_points(
@@ -381,11 +315,6 @@ def tdc_found(run: CheckRun) -> dg.AssetCheckResult:
 )
 def raw_captures(step: Step, config: CaptureConfig) -> Work:
     settings = step.settings
-    CAPTURES.clear()  # what an earlier run read is not kept for this one
-    # kept for cylinder_metrics when it runs in this process after this step
-    step.extra["keep_captures"] = (
-        dg.AssetKey("cylinder_metrics") in step.context.selected_asset_keys
-    )
     planned = read_artefact(settings.warehouse, "operating_points")
     # per vehicle, each OP with its grid cell and planned point, for the op-set-point-mismatch
     # gate (names only from a table written before the cells were stored; vehicle None from one
@@ -426,11 +355,8 @@ def raw_captures(step: Step, config: CaptureConfig) -> Work:
                 operating_points_of_vehicle(campaign, by_vehicle, recorded.get(campaign.name)),
                 margin_cells=config.op_cell_margin_cells,
             )
-        capture = CAPTURES.read(
-            measurement,
-            campaign,
-            max_bytes=int(config.max_capture_mb * 1024**2),
-            keep=step.extra["keep_captures"],
+        capture = read_pressure_capture(
+            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2)
         )
         rows = write_partition(
             settings.warehouse,

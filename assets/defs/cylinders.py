@@ -9,7 +9,7 @@ or a crank-angle capture, gives one row, its indicated cylinder's. The view ``cy
 import dagster as dg
 import polars as pl
 
-from assets.defs.bench import CAPTURES, CaptureConfig, campaign_tdc_memo
+from assets.defs.bench import CaptureConfig, campaign_tdc_memo
 from assets.defs.combustion import HeatReleaseSettings, exhaust_of, wall_heat_calibrations_memo
 from assets.per_measurement import (
     Step,
@@ -20,7 +20,7 @@ from assets.per_measurement import (
 )
 from assets.storage.files import read_partition, write_partition
 from pipelines.bench.crank_angle import pressure_cycles_from_ca_capture
-from pipelines.bench.readers import TimeDomainCapture
+from pipelines.bench.readers import TimeDomainCapture, read_pressure_capture
 from pipelines.core.units import PA_PER_BAR
 from pipelines.measurement.analysis import (
     analysis_charge,
@@ -59,8 +59,8 @@ def cylinder_metrics(step: Step, config: CaptureConfig) -> Work:
         if read_partition(settings.warehouse, "pressure_cycles", key) is None:
             return None
         campaign, measurement = measurement_of(settings, key)
-        capture = CAPTURES.read(  # as raw_captures read it in this run, else the file
-            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2), keep=False
+        capture = read_pressure_capture(
+            measurement, campaign, max_bytes=int(config.max_capture_mb * 1024**2)
         )
         if isinstance(capture, TimeDomainCapture):
             tdc = tdc_of(campaign, "time")

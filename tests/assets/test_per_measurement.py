@@ -9,12 +9,10 @@ import shutil
 from pathlib import Path
 
 import dagster as dg
-import numpy as np
 import pytest
 from campaigns import Campaign
 
 from assets.definitions import defs
-from assets.defs.bench import CAPTURES, CaptureCache
 from assets.partitions import measurement_partitions
 from assets.per_measurement import uncertainty_of
 from assets.storage.landing import load_campaign, load_measurement
@@ -113,27 +111,6 @@ def test_uncertainty_spec_is_parsed_once_per_campaign(landing: Path) -> None:
     ctoml.write_text(ctoml.read_text() + "\n# edited\n")
     other, _ = load_measurement(landing, key)
     assert other is not campaign and uncertainty_of(other) == spec
-
-
-def test_cylinder_metrics_takes_the_capture_raw_captures_read(landing: Path) -> None:
-    key, _ = _a_key(landing)
-    campaign, measurement = load_measurement(landing, key)
-    cache = CaptureCache(max_bytes=1 << 30)
-    first = cache.read(measurement, campaign, max_bytes=1 << 30, keep=True)
-    assert not first.pressure_bar.flags.writeable  # shared: nobody may change it
-    taken = cache.read(measurement, campaign, max_bytes=1 << 30, keep=False)
-    assert taken is first  # served, and out of the cache
-    again = cache.read(measurement, campaign, max_bytes=1 << 30, keep=False)
-    assert again is not first and np.array_equal(again.pressure_bar, first.pressure_bar)
-    # a file changed after the read is read again
-    cache.read(measurement, campaign, max_bytes=1 << 30, keep=True)
-    measurement.pressure_file.touch()
-    assert cache.read(measurement, campaign, max_bytes=1 << 30, keep=False) is not first
-    # over the budget nothing is kept
-    small = CaptureCache(max_bytes=1)
-    kept = small.read(measurement, campaign, max_bytes=1 << 30, keep=True)
-    assert small.read(measurement, campaign, max_bytes=1 << 30, keep=False) is not kept
-    assert CAPTURES.max_bytes > 0
 
 
 def test_nulls_declared_marks_only_columns_without_nulls(tmp_path):
