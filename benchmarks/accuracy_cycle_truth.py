@@ -75,15 +75,16 @@ BUNDLED = ROOT / "pipelines" / "data" / "vehicles" / "golf4_19tdi_ajm.toml"
 VAN = ROOT / "pipelines" / "data" / "vehicles" / "van_class2_ajm.toml"
 
 
-def variant(name: str, values: dict[str, object], folder: Path) -> Vehicle:
-    """The bundled vehicle TOML with the lines ``key = ...`` of ``values`` replaced (each key
-    once in the file), written to ``folder`` and loaded (validated) as any vehicle TOML."""
-    text = BUNDLED.read_text(encoding="utf-8")
+def variant(name: str, values: dict[str, object], folder: Path, base: Path = BUNDLED) -> Vehicle:
+    """The vehicle TOML ``base`` (the bundled one) with the lines ``key = ...`` of ``values``
+    replaced (each key once in the file), written to ``folder`` and loaded (validated) as any
+    vehicle TOML."""
+    text = base.read_text(encoding="utf-8")
     for key, value in {"name": name, **values}.items():
         literal = f'"{value}"' if isinstance(value, str) else repr(value)
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {literal}", text, count=1)
         if n != 1:
-            raise KeyError(f"{key} not in {BUNDLED}")
+            raise KeyError(f"{key} not in {base}")
     path = folder / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return load_vehicle(path)

@@ -16,7 +16,6 @@ the grid (docs/operating_points.md). Not a test; the figures are in docs/operati
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -34,7 +33,6 @@ from pipelines.core.cycle_estimate import _leave_one_out, _scaled  # noqa: E402
 from pipelines.cycle.bench_plan import plan_test_points  # noqa: E402
 from pipelines.cycle.clustering import bench_grid_operating_points  # noqa: E402
 from pipelines.cycle.engine_trace import vehicle_engine_trace  # noqa: E402
-from pipelines.cycle.vehicle import Vehicle, load_vehicle  # noqa: E402
 
 GOLF, VAN = truth.BUNDLED, truth.VAN
 VARIANTS: dict[str, tuple[Path, dict[str, object]]] = {
@@ -53,19 +51,6 @@ VARIANTS: dict[str, tuple[Path, dict[str, object]]] = {
 }
 FUELS = ["DF100", "DF70"]
 REL_U = {s: (0.017, 0.3) for s in truth.SPECIES}
-
-
-def variant(base: Path, name: str, values: dict[str, object], folder: Path) -> Vehicle:
-    """``base`` with the lines ``key = ...`` of ``values`` replaced, written and loaded."""
-    text = base.read_text(encoding="utf-8")
-    for key, value in {"name": name, **values}.items():
-        literal = f'"{value}"' if isinstance(value, str) else repr(value)
-        text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {literal}", text, count=1)
-        if n != 1:
-            raise KeyError(f"{key} not in {base}")
-    path = folder / f"{name}.toml"
-    path.write_text(text, encoding="utf-8")
-    return load_vehicle(path)
 
 
 def loo_z_ln_nox(measured: pl.DataFrame) -> tuple[list[str], np.ndarray]:
@@ -88,7 +73,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.vehicles.split(","):
             base, values = VARIANTS[name]
-            v = variant(base, name, values, Path(tmp))
+            v = truth.variant(name, values, Path(tmp), base=base)
             trace = vehicle_engine_trace(v)
             ops = bench_grid_operating_points(trace, v.bench)
             plan = plan_test_points(
