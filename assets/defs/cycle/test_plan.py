@@ -36,8 +36,10 @@ class PlanConfig(dg.Config):
     kinds={"polars", "parquet"},
     description="The test plan: the grid OPs p1..pN (the paper's Table 4 role), an idle point and "
     "high-power points of the cycle until the measured cells and the hull of the measured points "
-    "hold 90 % of the positive engine work, then fill points where the estimate's model variance "
-    "of the cycle falls most; per point its cycle seconds, its weight in the "
+    f"hold `target_work_pct` of the positive engine work (default {DEFAULT_TARGET_WORK_PCT:g} %), "
+    "then fill points where the estimate's model variance of the cycle falls most (more while "
+    "the NOx model u expected on a prior is above `target_u_pct`, if given); per point its cycle "
+    "seconds, its weight in the "
     "g/km estimate and its expected share of the instrument variance; keyed by the vehicle.",
 )
 def test_plan(
